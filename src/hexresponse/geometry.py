@@ -1,0 +1,178 @@
+"""Geometry of the hexagonal packing: layers, rows, grain positions and contacts.
+
+Layer i = 0..N (0 on top) sits at y = -i*sqrt(3)/2. Even layers hold P grains at
+X = j, odd layers P-1 grains at X = j + 1/2 (SPEC section 1). Grains are numbered
+layer by layer, left to right; `grain_index(i, j)` and `layer_of`/`column_of` map
+between the two.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+SQRT3 = float(np.sqrt(3.0))
+
+# The paper's force labels on a grain, with the neighbour offset each points to.
+FORCE_LABELS = ("F1", "F2", "F3", "F4", "F5", "F6")
+FORCE_NAMES = {
+    "F1": "upper-left", "F2": "upper-right", "F3": "left",
+    "F4": "right", "F5": "lower-left", "F6": "lower-right",
+}
+RIGHT_WALLS = ("rigid", "piston")
+
+
+@dataclass(frozen=True)
+class Packing:
+    """An N x P hexagonal packing: N+1 layers, P (odd) grains in even layers."""
+
+    N: int
+    P: int
+    right_wall: str = "rigid"
+    _cache: dict = field(default_factory=dict, compare=False, repr=False, hash=False)
+
+    def __post_init__(self):
+        if self.N < 1:
+            raise ValueError(f"N must be >= 1, got {self.N}")
+        if self.P < 3 or self.P % 2 == 0:
+            raise ValueError(f"P must be odd and >= 3, got {self.P}")
+        if self.right_wall not in RIGHT_WALLS:
+            raise ValueError(f"right_wall must be one of {RIGHT_WALLS}, got {self.right_wall!r}")
+
+    # --- rows -------------------------------------------------------------
+    @property
+    def j0(self) -> int:
+        """Column of the loaded grain in the top layer."""
+        return (self.P - 1) // 2
+
+    @property
+    def X0(self) -> float:
+        return float(self.j0)
+
+    def row_length(self, i: int) -> int:
+        return self.P if i % 2 == 0 else self.P - 1
+
+    @cached_property
+    def row_lengths(self) -> np.ndarray:
+        return np.array([self.row_length(i) for i in range(self.N + 1)], dtype=np.int64)
+
+    @cached_property
+    def row_start(self) -> np.ndarray:
+        """Index of the first grain of each layer; row_start[N+1] is the grain count."""
+        return np.concatenate([[0], np.cumsum(self.row_lengths)]).astype(np.int64)
+
+    @property
+    def n_grains(self) -> int:
+        return int(self.row_start[-1])
+
+    def grain_index(self, i: int, j: int) -> int:
+        if not (0 <= i <= self.N and 0 <= j < self.row_length(i)):
+            raise IndexError(f"no grain at layer {i}, column {j}")
+        return int(self.row_start[i] + j)
+
+    @cached_property
+    def layer_of(self) -> np.ndarray:
+        return np.repeat(np.arange(self.N + 1), self.row_lengths)
+
+    @cached_property
+    def column_of(self) -> np.ndarray:
+        return np.arange(self.n_grains) - self.row_start[self.layer_of]
+
+    @cached_property
+    def X(self) -> np.ndarray:
+        """Horizontal position of every grain (unit diameter)."""
+        return self.column_of + 0.5 * (self.layer_of % 2)
+
+    @cached_property
+    def y(self) -> np.ndarray:
+        return -self.layer_of * SQRT3 / 2
+
+    # --- neighbours ---------------------------------------------------------
+    def _neighbour(self, i: int, j: int, di: int, dX: float) -> int:
+        ii = i + di
+        if not 0 <= ii <= self.N:
+            return -1
+        X = j + 0.5 * (i % 2) + dX
+        jj = X - 0.5 * (ii % 2)
+        jj_int = int(round(jj))
+        if 0 <= jj_int < self.row_length(ii):
+            return self.grain_index(ii, jj_int)
+        return -1
+
+    @cached_property
+    def neighbours(self) -> np.ndarray:
+        """(n_grains, 6) grain index of the neighbour behind F1..F6, or -1 (wall, floor, none)."""
+        offsets = [(-1, -0.5), (-1, 0.5), (0, -1.0), (0, 1.0), (1, -0.5), (1, 0.5)]
+        table = np.full((self.n_grains, 6), -1, dtype=np.int64)
+        for g in range(self.n_grains):
+            i, j = int(self.layer_of[g]), int(self.column_of[g])
+            for k, (di, dX) in enumerate(offsets):
+                table[g, k] = self._neighbour(i, j, di, dX)
+        return table
+
+    @cached_property
+    def contacts(self) -> np.ndarray:
+        """(n_contacts, 2) grain pairs (a, b) in contact, a above or left of b."""
+        pairs = []
+        for g in range(self.n_grains):
+            for k in (3, 4, 5):  # right, lower-left, lower-right: each contact once
+                h = self.neighbours[g, k]
+                if h >= 0:
+                    pairs.append((g, h))
+        return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+
+    @cached_property
+    def contact_kind(self) -> np.ndarray:
+        """'h' for horizontal contacts in a row, 'd' for diagonal ones."""
+        a, b = self.contacts.T
+        return np.where(self.layer_of[a] == self.layer_of[b], "h", "d")
+
+    @cached_property
+    def contact_unit(self) -> np.ndarray:
+        """Unit vector from grain a to grain b of every contact."""
+        a, b = self.contacts.T
+        d = np.stack([self.X[b] - self.X[a], self.y[b] - self.y[a]], axis=1)
+        return d / np.linalg.norm(d, axis=1, keepdims=True)
+
+    @cached_property
+    def contact_of_slot(self) -> np.ndarray:
+        """(n_grains, 6) contact index carrying F1..F6 of each grain, or -1."""
+        table = np.full((self.n_grains, 6), -1, dtype=np.int64)
+        lookup = {(int(a), int(b)): c for c, (a, b) in enumerate(self.contacts)}
+        for g in range(self.n_grains):
+            for k in range(6):
+                h = self.neighbours[g, k]
+                if h >= 0:
+                    table[g, k] = lookup[(min(g, h), max(g, h))]
+        return table
+
+    def is_even_row_end(self) -> np.ndarray:
+        """Grains at the ends of even rows (they lack their outer diagonal contacts)."""
+        even = self.layer_of % 2 == 0
+        end = (self.column_of == 0) | (self.column_of == self.row_lengths[self.layer_of] - 1)
+        return even & end
+
+    # --- reduced coordinates -------------------------------------------------
+    @cached_property
+    def x_reduced(self) -> np.ndarray:
+        return (self.X - self.X0) / self.N
+
+    @cached_property
+    def z_reduced(self) -> np.ndarray:
+        return self.layer_of / self.N
+
+    def to_grid(self, values: np.ndarray, fill=np.nan) -> np.ndarray:
+        """Arrange per-grain values on the (layer, column) grid of shape (N+1, P), NaN where no grain."""
+        values = np.asarray(values)
+        grid = np.full(values.shape[:-1] + (self.N + 1, self.P), fill, dtype=float)
+        grid[..., self.layer_of, self.column_of] = values
+        return grid
+
+    def from_grid(self, grid: np.ndarray) -> np.ndarray:
+        return np.asarray(grid)[..., self.layer_of, self.column_of]
+
+    def edge_columns(self, i: int) -> tuple[int, int]:
+        """Columns of layer i on the left and right lattice directions X = X0 -+ i/2."""
+        shift = 0.5 * (i % 2)
+        return int(round(self.X0 - i / 2 - shift)), int(round(self.X0 + i / 2 - shift))
