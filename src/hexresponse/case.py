@@ -1,0 +1,86 @@
+"""A case: one packing under one set of loads, validated once for every entry point."""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .forces import ForceSystem, Loads
+from .geometry import RIGHT_WALLS, Packing
+
+
+class CaseError(ValueError):
+    """Invalid case parameters; the message names the case and the problem."""
+
+
+@dataclass(frozen=True)
+class Case:
+    N: int
+    P: int
+    p1: float
+    p2: float
+    F: float
+    right_wall: str = "rigid"
+
+    @classmethod
+    def build(cls, N, p1, p2, F, P=None, right_wall="rigid", allow_zero_overload=False) -> "Case":
+        label = f"case N={N}, P={P if P is not None else 'default'}, p1={p1}, p2={p2}, F={F}, right_wall={right_wall}"
+        problems = []
+        for name, value in (("N", N), ("P", P)):
+            if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
+                problems.append(f"{name} must be an integer, got {value!r}")
+        for name, value in (("p1", p1), ("p2", p2), ("F", F)):
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+                problems.append(f"{name} must be a number, got {value!r}")
+            elif not np.isfinite(value):
+                problems.append(f"{name} must be finite, got {value!r}")
+        if problems:
+            raise CaseError(f"{label}: " + "; ".join(problems))
+        if N < 1:
+            problems.append(f"N must be >= 1, got {N}")
+        if P is None:
+            P = 2 * N + 1
+        if P < 3 or P % 2 == 0:
+            problems.append(f"P must be odd and >= 3, got {P}")
+        if p1 < 0 or p2 < 0:
+            problems.append(f"pressures must be >= 0, got p1={p1}, p2={p2}")
+        if F < 0 or (F == 0 and not allow_zero_overload):
+            problems.append(f"the overload F must be > 0, got {F}")
+        if right_wall not in RIGHT_WALLS:
+            problems.append(f"right_wall must be one of {', '.join(RIGHT_WALLS)}, got {right_wall!r}")
+        if problems:
+            raise CaseError(f"{label}: " + "; ".join(problems))
+        return cls(int(N), int(P), float(p1), float(p2), float(F), right_wall)
+
+    @property
+    def packing(self) -> Packing:
+        return Packing(self.N, self.P, self.right_wall)
+
+    @property
+    def loads(self) -> Loads:
+        return Loads(self.p1, self.p2, self.F)
+
+    @property
+    def system(self) -> ForceSystem:
+        return ForceSystem(self.packing, self.loads)
+
+    def unloaded(self) -> "Case":
+        return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall)
+
+    def describe(self) -> str:
+        return (f"case N={self.N}, P={self.P}, p1={self.p1:g}, p2={self.p2:g}, F={self.F:g}, "
+                f"right_wall={self.right_wall}")
+
+    @property
+    def name(self) -> str:
+        """File-name stem, e.g. N20_P41_p1-1_p2-1_F10_rigid."""
+        return (f"N{self.N}_P{self.P}_p1-{self.p1:g}_p2-{self.p2:g}_F{self.F:g}_{self.right_wall}")
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+    def seed_sequence(self, seed: int, chain: int) -> np.random.SeedSequence:
+        """Seeds derive from the user seed, the grid point and the chain index."""
+        entropy = [int(seed), self.N, self.P, *(int(round(v * 1_000_000)) for v in (self.p1, self.p2, self.F)),
+                   RIGHT_WALLS.index(self.right_wall)]
+        return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),))

@@ -1,0 +1,112 @@
+"""Command line: `python -m hexresponse {exact,sample,response}`."""
+from __future__ import annotations
+
+import argparse
+import sys
+
+from .case import Case, CaseError
+from .exact import TooLargeForExact
+from .feasibility import InfeasibleCase, analyse
+from .io import write_atomic
+from .samplers import SAMPLERS, SamplerError, default_sampler
+
+USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact)
+
+
+def _case_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("case")
+    g.add_argument("--N", type=int, required=True, help="layers below the top one (N+1 layers in all)")
+    g.add_argument("--P", type=int, default=None, help="grains in even layers, odd (default 2N+1)")
+    g.add_argument("--p1", type=float, required=True, help="side pressure")
+    g.add_argument("--p2", type=float, required=True, help="top pressure")
+    g.add_argument("--F", type=float, required=True, help="point overload on grain (0, (P-1)/2)")
+    g.add_argument("--right-wall", choices=("rigid", "piston"), default="rigid")
+    p.add_argument("--out", required=True, help="netCDF file to write (atomically)")
+
+
+def _sampling_arguments(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("sampling")
+    g.add_argument("--sampler", choices=SAMPLERS, default=None, help="default: the fastest validated one for the case")
+    g.add_argument("--sweeps", type=int, required=True, help="measured sweeps per chain")
+    g.add_argument("--burn-in", type=int, default=None, help="sweeps discarded first (default sweeps/10)")
+    g.add_argument("--batches", type=int, default=128, help="batch means stored per chain (>= 32)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m hexresponse", description=__doc__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("exact", help="exact G of a tiny packing by the polytope centroid")
+    _case_arguments(p)
+    p = sub.add_parser("sample", help="run one chain and store its batch means")
+    _case_arguments(p)
+    _sampling_arguments(p)
+    p.add_argument("--chain", type=int, default=0, help="chain index (selects the random stream)")
+    p.add_argument("--unloaded", action="store_true", help="sample the same packing with F = 0 (baseline)")
+    p = sub.add_parser("response", help="run C chains (and the F = 0 baseline where p2 > 0) and merge")
+    _case_arguments(p)
+    _sampling_arguments(p)
+    p.add_argument("--chains", type=int, default=4)
+    return parser
+
+
+def _case(args, allow_zero_overload=False) -> Case:
+    return Case.build(args.N, args.p1, args.p2, args.F, P=args.P, right_wall=args.right_wall,
+                      allow_zero_overload=allow_zero_overload)
+
+
+def _check_sampling(args, case: Case) -> None:
+    problems = []
+    if args.sweeps < 1:
+        problems.append(f"--sweeps must be >= 1, got {args.sweeps}")
+    if args.batches < 32:
+        problems.append(f"--batches must be >= 32, got {args.batches}")
+    elif args.sweeps < args.batches:
+        problems.append(f"--sweeps ({args.sweeps}) must be at least --batches ({args.batches})")
+    if args.burn_in is not None and args.burn_in < 0:
+        problems.append(f"--burn-in must be >= 0, got {args.burn_in}")
+    if getattr(args, "chains", 2) < 1:
+        problems.append(f"--chains must be >= 1, got {args.chains}")
+    if problems:
+        raise CaseError(f"{case.describe()}: " + "; ".join(problems))
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    from .response import exact_dataset, merge_chains, sample_chain
+    try:
+        if args.command == "exact":
+            case = _case(args)
+            write_atomic(exact_dataset(case), args.out)
+            return 0
+        case = _case(args)
+        _check_sampling(args, case)
+        sampler = args.sampler or default_sampler(case)
+        burn_in = args.burn_in if args.burn_in is not None else args.sweeps // 10
+        targets = [case.unloaded()] if getattr(args, "unloaded", False) else [case]
+        if args.command == "response" and case.p2 > 0:
+            targets.append(case.unloaded())
+        for target in targets:
+            analyse(target.system)  # infeasible cases stop here, before any sampling
+        if args.command == "sample":
+            ds = sample_chain(targets[0], sampler, args.sweeps, burn_in, args.batches, args.seed, args.chain, args.quiet)
+            write_atomic(ds, args.out)
+            return 0
+        runs = [[sample_chain(t, sampler, args.sweeps, burn_in, args.batches, args.seed, c, args.quiet)
+                 for c in range(args.chains)] for t in targets]
+        config = {"sampler": sampler, "sweeps": args.sweeps, "burn_in": burn_in, "batches": args.batches,
+                  "chains": args.chains, "seed": args.seed, **case.as_dict()}
+        ds = merge_chains(case, runs[0], runs[1] if len(runs) > 1 else None, config=config)
+        write_atomic(ds, args.out)
+        return 0
+    except USER_ERRORS as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("interrupted: no output written", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,189 @@
+"""Run one chain of a sampler: burn-in, then sweeps accumulated into batch means of W."""
+from __future__ import annotations
+
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from ..case import Case
+from ..feasibility import analyse
+from ..qcoords import QMap
+from . import hitandrun, metropolis
+
+SAMPLERS = ("metropolis", "hitandrun")
+BALANCE_TOLERANCE = 1e-9
+
+
+class SamplerError(ValueError):
+    """A sampler cannot run this case; the message says which one can."""
+
+
+def default_sampler(case: Case) -> str:
+    """The fastest validated sampler for the case (docs/performance.md)."""
+    return "metropolis" if case.right_wall == "rigid" else "hitandrun"
+
+
+@dataclass
+class ChainResult:
+    sampler: str
+    sweeps: int
+    burn_in: int
+    batch_size: int
+    batch_means: np.ndarray          # (n_batches, n_grains)
+    W_var: np.ndarray                # per-sweep variance of W, per grain
+    accepted: int
+    rejected: int
+    lateral_rejected: int
+    wall_seconds: float
+    cpu_seconds: float
+    max_drift: float
+    extra: dict = field(default_factory=dict)
+
+    @property
+    def acceptance(self) -> float:
+        total = self.accepted + self.rejected
+        return self.accepted / total if total else float("nan")
+
+
+class Progress:
+    """Sweeps done, rate and ETA on stderr, at most every `every` seconds."""
+
+    def __init__(self, label: str, total: int, quiet: bool, every: float = 2.0):
+        self.label, self.total, self.quiet, self.every = label, total, quiet, every
+        self.start = self.last = time.perf_counter()
+
+    def update(self, done: int) -> None:
+        now = time.perf_counter()
+        if self.quiet or (now - self.last < self.every and done < self.total):
+            return
+        self.last = now
+        rate = done / max(now - self.start, 1e-9)
+        eta = (self.total - done) / rate if rate > 0 else float("inf")
+        print(f"{self.label}: {done}/{self.total} sweeps, {rate:.0f} sweeps/s, ETA {eta:.0f} s",
+              file=sys.stderr, flush=True)
+
+
+def _numba_seed(case: Case, seed: int, chain: int) -> int:
+    return int(case.seed_sequence(seed, chain).generate_state(1, np.uint32)[0])
+
+
+class _MetropolisChain:
+    def __init__(self, case: Case, hull):
+        if case.right_wall != "rigid":
+            raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
+                               "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
+        system = case.system
+        pk = system.packing
+        self.qmap = qmap = QMap(system)
+        self.q = qmap.q_of(hull.interior)
+        self.W, self.lateral = qmap.loads_and_laterals(self.q)
+        scale = max(case.p1, case.p2, case.F)
+        carries = self.W > 1e-12 * scale
+        self.is_movable = np.isnan(qmap.q_fixed) & carries
+        self.movable = np.flatnonzero(self.is_movable).astype(np.int64)
+        self.args = (qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, qmap.upper_right,
+                     pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64))
+        n, n_lat = pk.n_grains, len(self.lateral)
+        self.scratch = (np.empty(n), np.empty(n_lat), np.empty(n), np.zeros(pk.N + 1, np.int64),
+                        np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
+        self.counts = np.zeros(3, np.int64)
+        self.max_drift = 0.0
+
+    def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
+        if self.movable.size == 0:
+            if batch_size:
+                batch_sum += n_sweeps * self.W
+                sum_sq += n_sweeps * self.W ** 2
+            return
+        drift = metropolis.run_sweeps(n_sweeps, batch_size, self.q, self.W, self.lateral, self.movable,
+                                      self.is_movable, *self.args, batch_sum, sum_sq, self.counts,
+                                      *self.scratch)
+        self.max_drift = max(self.max_drift, drift)
+        if self.lateral.min() < -BALANCE_TOLERANCE:
+            raise RuntimeError("metropolis: a lateral force went negative")
+
+    def tally(self):
+        return int(self.counts[0]), int(self.counts[1] + self.counts[2]), int(self.counts[1])
+
+
+class _HitAndRunChain:
+    def __init__(self, case: Case, hull):
+        system = case.system
+        self.pos = np.flatnonzero(hull.positive)
+        self.directions = hitandrun.direction_set(hull)
+        self.f = hull.interior[self.pos].copy()
+        self.A = system.A[:, self.pos].tocsr()
+        self.b = system.b
+        W_map = system.W_map[:, self.pos].tocsr()
+        W_map.sort_indices()
+        self.W_map = W_map
+        self.scale = max(case.p1, case.p2, case.F)
+        self.counts = np.zeros(2, np.int64)
+        self.max_drift = 0.0
+
+    def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
+        d = self.directions
+        if d.n_wheels + d.n_boundary == 0:
+            if batch_size:
+                W = self.W_map @ self.f
+                batch_sum += n_sweeps * W
+                sum_sq += n_sweeps * W ** 2
+            return
+        hitandrun.run_sweeps(n_sweeps, batch_size, self.f, d.indptr, d.indices, d.values, d.n_wheels,
+                             d.n_boundary, self.W_map.indptr.astype(np.int64),
+                             self.W_map.indices.astype(np.int64), self.W_map.data, batch_sum, sum_sq,
+                             self.counts)
+        residual = self.A @ self.f - self.b
+        drift = float(np.abs(residual).max())
+        self.max_drift = max(self.max_drift, drift)
+        if drift > BALANCE_TOLERANCE * self.scale:
+            # pull back onto the affine hull; round-off only, so the correction is tiny
+            self.f -= spla.lsqr(self.A, residual, atol=1e-15, btol=1e-15)[0]
+            np.clip(self.f, 0.0, None, out=self.f)
+
+    def tally(self):
+        return int(self.counts[0]), int(self.counts[1]), 0
+
+    @property
+    def extra(self):
+        return {"n_wheels": self.directions.n_wheels, "n_boundary_modes": self.directions.n_boundary}
+
+
+def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int,
+              chain: int, quiet: bool = True, label: str | None = None) -> ChainResult:
+    """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means."""
+    if sampler not in SAMPLERS:
+        raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")
+    if n_batches < 1 or sweeps < n_batches:
+        raise SamplerError(f"{case.describe()}: need sweeps >= batches >= 1, got sweeps={sweeps}, batches={n_batches}")
+    hull = analyse(case.system)
+    engine = _MetropolisChain(case, hull) if sampler == "metropolis" else _HitAndRunChain(case, hull)
+    from .metropolis import seed_generator
+    seed_generator(_numba_seed(case, seed, chain))
+    batch_size = sweeps // n_batches
+    n_grains = case.packing.n_grains
+    batch_sum = np.zeros((n_batches, n_grains))
+    sum_sq = np.zeros(n_grains)
+    progress = Progress(label or f"{case.describe()} [{sampler}, chain {chain}]", burn_in + batch_size * n_batches, quiet)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    done = 0
+    while done < burn_in:
+        step = min(max(burn_in // 20, 1), burn_in - done)
+        engine.sweep(step, 0, batch_sum[:1], sum_sq)
+        done += step
+        progress.update(done)
+    for b in range(n_batches):
+        engine.sweep(batch_size, batch_size, batch_sum[b:b + 1], sum_sq)
+        done += batch_size
+        progress.update(done)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+    total = batch_size * n_batches
+    batch_means = batch_sum / batch_size
+    mean = batch_means.mean(axis=0)
+    W_var = np.clip(sum_sq / total - mean ** 2, 0.0, None)
+    accepted, rejected, lateral = engine.tally()
+    return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
+                       wall, cpu, engine.max_drift, getattr(engine, "extra", {}))
