@@ -98,7 +98,9 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
     err = np.maximum(err_within, err_between)
     sigma2 = np.asarray(W_var, dtype=float).mean(axis=0)
     scale = max(float(np.abs(mean).max()), 1e-300)
-    informative = sigma2 > (1e-10 * scale) ** 2
+    # sum(W^2)/n - mean^2 cancels to ~1e-16 * scale^2 for a constant W: such grains
+    # (the top layer, forced values) carry no statistics
+    informative = (sigma2 > (1e-6 * scale) ** 2) & (err > 1e-9 * scale)
     with np.errstate(invalid="ignore", divide="ignore"):
         tau = np.where(informative, batch_size * var_batches / sigma2, np.nan)
         ess_sweeps = np.where(informative, sigma2 / err ** 2, np.nan)

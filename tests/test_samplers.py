@@ -1,0 +1,70 @@
+"""Both samplers against the exact centroid on tiny cases, and their statistics."""
+import numpy as np
+import pytest
+
+from hexresponse.case import Case
+from hexresponse.exact import exact_response
+from hexresponse.samplers import SamplerError, run_chain
+from hexresponse.statistics import summarise
+
+TINY_CASES = [
+    # (N, P, p1, p2, F): p2 = 0 unconstrained, constrained (F/p1 = 3, 5), pressure
+    (3, 7, 2.0, 0.0, 1.0),
+    (3, 7, 1.0, 0.0, 3.0),
+    (3, 7, 1.0, 0.0, 5.0),
+    (2, 5, 1.0, 1.0, 1.0),
+    (2, 5, 1.0, 1.0, 3.0),
+    (3, 5, 1.0, 1.0, 1.0),
+]
+WALL_SAMPLERS = [("rigid", "metropolis"), ("rigid", "hitandrun"), ("piston", "hitandrun")]
+
+
+def sampled_mean(case, sampler, sweeps, chains=4, seed=11):
+    results = [run_chain(case, sampler, sweeps, sweeps // 10, 64, seed, c) for c in range(chains)]
+    return summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                     results[0].batch_size)
+
+
+@pytest.mark.parametrize("wall,sampler", WALL_SAMPLERS)
+@pytest.mark.parametrize("N,P,p1,p2,F", TINY_CASES)
+def test_sampler_matches_exact_centroid(wall, sampler, N, P, p1, p2, F):
+    case = Case.build(N, p1, p2, F, P=P, right_wall=wall)
+    if wall == "rigid" and (N, P) == (3, 5) and p2 > 0:
+        pytest.skip("polytope dimension 10 is beyond the exact solver")
+    exact = exact_response(case.packing, case.loads)
+    for target, W_exact in ((case, exact["W"]), (case.unloaded(), exact["W0"])):
+        if target.F == 0 and p2 == 0:
+            continue
+        s = sampled_mean(target, sampler, 16000)
+        inf = s.informative
+        assert inf.sum() >= 3
+        z = (s.mean[inf] - W_exact[inf]) / s.err[inf]
+        assert np.abs(z).max() <= 4.0, f"{target.describe()} {sampler}: worst z = {np.abs(z).max():.2f}"
+        # the constant grains are exact too
+        assert np.allclose(s.mean[~inf], W_exact[~inf], atol=1e-9 * max(p1, p2, F))
+
+
+def test_metropolis_refuses_the_piston_wall_and_names_the_alternative():
+    case = Case.build(3, 2.0, 0.0, 1.0, right_wall="piston")
+    with pytest.raises(SamplerError, match="hitandrun"):
+        run_chain(case, "metropolis", 100, 0, 32, 0, 0)
+
+
+@pytest.mark.parametrize("sampler", ["metropolis", "hitandrun"])
+def test_same_seed_same_stream_and_chains_differ(sampler):
+    case = Case.build(4, 1.0, 1.0, 2.0, P=9)
+    a = run_chain(case, sampler, 320, 10, 32, 5, 0)
+    b = run_chain(case, sampler, 320, 10, 32, 5, 0)
+    c = run_chain(case, sampler, 320, 10, 32, 5, 1)
+    assert a.batch_means.tobytes() == b.batch_means.tobytes()
+    assert not np.array_equal(a.batch_means, c.batch_means)
+
+
+def test_balance_is_kept_over_a_long_chain():
+    case = Case.build(5, 1.0, 1.0, 4.0, P=11)
+    for sampler in ("metropolis", "hitandrun"):
+        r = run_chain(case, sampler, 2000, 0, 32, 3, 0)
+        assert r.max_drift < 1e-9
+        W = r.batch_means.mean(axis=0)
+        rows = np.add.reduceat(W, case.packing.row_start[:-1])
+        assert np.allclose(rows, case.P * case.p2 + case.F, rtol=1e-10)
