@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 
 from .case import Case, CaseError
@@ -72,8 +73,13 @@ def _check_sampling(args, case: Case) -> None:
         raise CaseError(f"{case.describe()}: " + "; ".join(problems))
 
 
+def _terminate(signum, frame):
+    raise KeyboardInterrupt  # SIGTERM (snakemake, SLURM) unwinds like Ctrl-C: no partial file
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    signal.signal(signal.SIGTERM, _terminate)
     from .response import exact_dataset, merge_chains, sample_chain
     try:
         if args.command == "exact":

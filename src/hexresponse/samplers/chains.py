@@ -15,6 +15,7 @@ from . import hitandrun, metropolis
 
 SAMPLERS = ("metropolis", "hitandrun")
 BALANCE_TOLERANCE = 1e-9
+CHUNK_WORK = 2e6   # grain updates per kernel call
 
 
 class SamplerError(ValueError):
@@ -91,6 +92,7 @@ class _MetropolisChain:
                         np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
         self.counts = np.zeros(3, np.int64)
         self.max_drift = 0.0
+        self.work_per_sweep = self.movable.size * pk.N
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.movable.size == 0:
@@ -123,6 +125,7 @@ class _HitAndRunChain:
         self.scale = max(case.p1, case.p2, case.F)
         self.counts = np.zeros(2, np.int64)
         self.max_drift = 0.0
+        self.work_per_sweep = len(self.directions.values) + self.W_map.nnz
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         d = self.directions
@@ -169,16 +172,23 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     sum_sq = np.zeros(n_grains)
     progress = Progress(label or f"{case.describe()} [{sampler}, chain {chain}]", burn_in + batch_size * n_batches, quiet)
     wall0, cpu0 = time.perf_counter(), time.process_time()
+    # Kernels return to Python every `chunk` sweeps (about 0.1 s), so that Ctrl-C and
+    # SIGTERM land promptly. The chunk depends on the case only: results stay bit-identical.
+    chunk = max(1, int(CHUNK_WORK // max(engine.work_per_sweep, 1)))
     done = 0
     while done < burn_in:
-        step = min(max(burn_in // 20, 1), burn_in - done)
+        step = min(chunk, burn_in - done)
         engine.sweep(step, 0, batch_sum[:1], sum_sq)
         done += step
         progress.update(done)
     for b in range(n_batches):
-        engine.sweep(batch_size, batch_size, batch_sum[b:b + 1], sum_sq)
-        done += batch_size
-        progress.update(done)
+        left = batch_size
+        while left:
+            step = min(chunk, left)
+            engine.sweep(step, step, batch_sum[b:b + 1], sum_sq)
+            left -= step
+            done += step
+            progress.update(done)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     total = batch_size * n_batches
     batch_means = batch_sum / batch_size

@@ -1,0 +1,84 @@
+"""The command line: datasets, clear refusals with exit status 2, no partial files."""
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import xarray as xr
+
+CASE = ["--N", "3", "--p1", "2", "--p2", "0", "--F", "1"]
+
+
+def run(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "hexresponse", *args], capture_output=True, text=True, **kw)
+
+
+@pytest.mark.parametrize("command", ["exact", "sample", "response"])
+def test_help(command):
+    out = run(command, "--help")
+    assert out.returncode == 0 and "--right-wall" in out.stdout
+
+
+def test_exact_dataset_layout(tmp_path):
+    path = tmp_path / "exact.nc"
+    out = run("exact", *CASE, "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    ds = xr.open_dataset(path)
+    for var in ("G", "G_err", "W", "W_err", "W0", "W0_err", "X", "x", "z"):
+        assert var in ds.variables
+    assert ds.G.dims == ("i", "j") and ds.sizes == {"i": 4, "j": 7}
+    assert np.isnan(ds.G.values[1, 6]) and np.isnan(ds.X.values[3, 6])   # odd rows are one shorter
+    assert float(np.nanmax(np.abs(ds.G_err.values))) == 0.0
+    assert ds.G.values[3, 1] == pytest.approx(1 / 7, abs=1e-10)
+    for attr in ("N", "P", "p1", "p2", "F", "right_wall", "sampler", "sweeps", "chains", "seed",
+                 "rhat_max", "ess_min", "hexresponse_version", "git_commit", "package_versions"):
+        assert attr in ds.attrs
+
+
+@pytest.mark.parametrize("args,message", [
+    (["exact", "--N", "3", "--P", "6", "--p1", "1", "--p2", "0", "--F", "1"], "P must be odd"),
+    (["exact", "--N", "0", "--p1", "1", "--p2", "0", "--F", "1"], "N must be >= 1"),
+    (["exact", "--N", "3", "--p1", "-1", "--p2", "0", "--F", "1"], "pressures must be >= 0"),
+    (["exact", "--N", "3", "--p1", "1", "--p2", "0", "--F", "0"], "F must be > 0"),
+    (["exact", "--N", "3", "--p1", "0", "--p2", "1", "--F", "1"], "infeasible"),
+    (["response", "--N", "2", "--P", "3", "--p1", "0.1", "--p2", "0", "--F", "10", "--sweeps", "320"], "infeasible"),
+    (["sample", *CASE, "--right-wall", "piston", "--sampler", "metropolis", "--sweeps", "320"], "hitandrun"),
+    (["exact", "--N", "3", "--P", "7", "--p1", "1", "--p2", "1", "--F", "1"], "exceeds"),
+])
+def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
+    path = tmp_path / "out.nc"
+    out = run(*args, "--out", str(path))
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in out.stderr
+    assert not path.exists() and list(tmp_path.iterdir()) == []
+
+
+def test_response_is_bit_identical_for_the_same_seed(tmp_path):
+    args = ["response", "--N", "3", "--P", "5", "--p1", "1", "--p2", "1", "--F", "2", "--sweeps", "640",
+            "--chains", "2", "--batches", "32", "--seed", "7", "--quiet"]
+    a, b = tmp_path / "a.nc", tmp_path / "b.nc"
+    assert run(*args, "--out", str(a)).returncode == 0
+    assert run(*args, "--out", str(b)).returncode == 0
+    ga, gb = xr.open_dataset(a), xr.open_dataset(b)
+    assert ga.G.values.tobytes() == gb.G.values.tobytes()
+    assert ga.G_err.values.tobytes() == gb.G_err.values.tobytes()
+    assert ga.attrs["seeds"] == gb.attrs["seeds"]
+    assert "W0" in ga and float(ga.W0.sum()) > 0
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_interrupted_sample_leaves_no_file(tmp_path, sig):
+    path = tmp_path / "chain.nc"
+    proc = subprocess.Popen([sys.executable, "-m", "hexresponse", "sample", "--N", "20", "--p1", "1", "--p2", "1",
+                             "--F", "10", "--sweeps", "10000000", "--out", str(path)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(8)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode != 0
+    assert "interrupted" in err
+    assert list(tmp_path.iterdir()) == []
