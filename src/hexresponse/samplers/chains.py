@@ -23,8 +23,9 @@ class SamplerError(ValueError):
 
 
 def default_sampler(case: Case) -> str:
-    """The fastest validated sampler for the case (docs/performance.md)."""
-    return "metropolis" if case.right_wall == "rigid" else "hitandrun"
+    """The fastest validated sampler for the case (measured in docs/performance.md):
+    the paper's Metropolis with p2 = 0, hit-and-run under pressure and for the piston."""
+    return "metropolis" if case.right_wall == "rigid" and case.p2 == 0 else "hitandrun"
 
 
 @dataclass
@@ -41,6 +42,7 @@ class ChainResult:
     wall_seconds: float
     cpu_seconds: float
     max_drift: float
+    state: np.ndarray | None = None  # the last state, as a full force vector
     extra: dict = field(default_factory=dict)
 
     @property
@@ -110,6 +112,9 @@ class _MetropolisChain:
     def tally(self):
         return int(self.counts[0]), int(self.counts[1] + self.counts[2]), int(self.counts[1])
 
+    def state(self):
+        return self.qmap.forces(self.q)
+
 
 class _HitAndRunChain:
     def __init__(self, case: Case, hull):
@@ -117,6 +122,7 @@ class _HitAndRunChain:
         self.pos = np.flatnonzero(hull.positive)
         self.directions = hitandrun.direction_set(hull)
         self.f = hull.interior[self.pos].copy()
+        self.n_vars = system.n_vars
         self.A = system.A[:, self.pos].tocsr()
         self.b = system.b
         W_map = system.W_map[:, self.pos].tocsr()
@@ -149,6 +155,11 @@ class _HitAndRunChain:
 
     def tally(self):
         return int(self.counts[0]), int(self.counts[1]), 0
+
+    def state(self):
+        full = np.zeros(self.n_vars)
+        full[self.pos] = self.f
+        return full
 
     @property
     def extra(self):
@@ -196,4 +207,4 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     W_var = np.clip(sum_sq / total - mean ** 2, 0.0, None)
     accepted, rejected, lateral = engine.tally()
     return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
-                       wall, cpu, engine.max_drift, getattr(engine, "extra", {}))
+                       wall, cpu, engine.max_drift, engine.state(), getattr(engine, "extra", {}))

@@ -36,9 +36,10 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
     lat = start + i
     q_old = q[g]
     shift = TWO_OVER_SQRT3 * (q_new - q_old) * W[g]
-    for s in range(k + 1, n + 1):
-        if lateral[lat + s] + shift < 0.0:
-            return 1
+    if shift < 0.0:  # a row shifted up cannot turn negative
+        for s in range(k + 1, n + 1):
+            if lateral[lat + s] + shift < 0.0:
+                return 1
     q[g] = q_new
     row_lo[i] = k
     row_hi[i] = k
@@ -90,10 +91,11 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
                 q[g] = q_old
                 return 1
         shift = running - lateral[lat + hi + 1]
-        for s in range(hi + 2, n + 1):
-            if lateral[lat + s] + shift < 0.0:
-                q[g] = q_old
-                return 1
+        if shift < 0.0:
+            for s in range(hi + 2, n + 1):
+                if lateral[lat + s] + shift < 0.0:
+                    q[g] = q_old
+                    return 1
         row_lo[r] = lo
         row_hi[r] = hi
         row_shift[r] = shift

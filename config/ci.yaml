@@ -1,0 +1,25 @@
+# Reduced grid for CI: every rule and figure, small N, short chains. Numbers from it
+# are not physics: the figures are checked for existence and form only.
+sampling:
+  sampler: auto
+  chains: 2
+  sweeps: 640
+  burn_in: 200
+  batches: 32
+  seed: 7
+
+cases:
+  - {N: 4, p1: 2, p2: 0, F: 1}
+  - {N: 8, p1: 2, p2: 0, F: 1}
+  - {N: 6, p1: 1, p2: 1, F: 5}
+  - {N: 6, p1: 1, p2: 1, F: 10}
+  - {N: 8, p1: 1, p2: 1, F: 10}
+
+analysis:
+  interior_depths: [0.5]
+  edge_depths: [0.25, 0.5, 0.75]
+
+figures:
+  fig1: {N: 4, P: 9, p1: 1, p2: 1, F: 3, right_wall: rigid, sampler: hitandrun, sweeps: 64, burn_in: 64, seed: 1}
+  fig3: {p1: 2, F: 1, right_wall: rigid}
+  fig4: {p: 1, F_over_p: [5, 10], profile_F_over_p: 10, layers: [1, 2, 4, 5]}

@@ -1,0 +1,227 @@
+"""The paper's figures, one function each. They read datasets and never sample.
+
+A case whose chains have not converged is still drawn, but with hollow markers and
+'NOT CONVERGED' in its legend entry, and a warning on stderr: never silently.
+"""
+from __future__ import annotations
+
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from .case import Case  # noqa: E402
+from .forces import ForceSystem, Loads  # noqa: E402
+from .geometry import SQRT3, Packing  # noqa: E402
+
+plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
+                     "pdf.fonttype": 42, "svg.hashsalt": "hexresponse", "path.simplify": False})
+METADATA = {"pdf": {"CreationDate": None, "ModDate": None, "Producer": "hexresponse"}, "png": {"Software": "hexresponse"}}
+
+
+def save(fig, stem) -> None:
+    """Write stem.pdf and stem.png atomically (temporary file, then rename)."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    for ext in ("pdf", "png"):
+        fd, tmp = tempfile.mkstemp(prefix=f".{stem.name}.", suffix=f".{ext}", dir=stem.parent)
+        os.close(fd)
+        try:
+            fig.savefig(tmp, format=ext, metadata=METADATA[ext], bbox_inches="tight")
+            os.replace(tmp, stem.with_suffix(f".{ext}"))
+        finally:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+    plt.close(fig)
+
+
+def _style(ds: xr.Dataset, label: str, color) -> tuple[dict, str]:
+    ok = bool(int(ds.attrs.get("converged", 1)))
+    if not ok:
+        print(f"WARNING: plotting a NOT CONVERGED case: N={ds.attrs['N']}, F={ds.attrs['F']}, p1={ds.attrs['p1']}, "
+              f"p2={ds.attrs['p2']} (rhat_max={float(ds.attrs['rhat_max']):.3f}, ess_min={float(ds.attrs['ess_min']):.0f})",
+              file=sys.stderr)
+    style = dict(color=color, marker="o", ms=3.5, capsize=2, lw=1,
+                 mfc=color if ok else "none", ls="-" if ok else ":")
+    return style, label if ok else f"{label} (NOT CONVERGED)"
+
+
+def _colours(n):
+    return plt.cm.viridis(np.linspace(0.0, 0.85, max(n, 1)))
+
+
+# --- Fig 1 -----------------------------------------------------------------------------
+def fig1_model(state: xr.Dataset, stem) -> None:
+    """The packing, its loads, and one sampled state with line width proportional to force."""
+    case = Case(int(state.attrs["N"]), int(state.attrs["P"]), float(state.attrs["p1"]), float(state.attrs["p2"]),
+                float(state.attrs["F"]), str(state.attrs["right_wall"]))
+    pk, f = case.packing, state["f"].values
+    fig, ax = plt.subplots(figsize=(7, 7 * (pk.N + 2) * SQRT3 / 2 / (pk.P + 3)))
+    ax.grid(False)
+    for g in range(pk.n_grains):
+        ax.add_patch(plt.Circle((pk.X[g], pk.y[g]), 0.5, fill=False, lw=0.4, color="0.6"))
+    fmax = max(float(np.max(f[: len(pk.contacts)])), 1e-12)
+    for c, (a, b) in enumerate(pk.contacts):
+        if f[c] > 1e-9 * fmax:
+            ax.plot([pk.X[a], pk.X[b]], [pk.y[a], pk.y[b]], color="k", lw=4.0 * f[c] / fmax, solid_capstyle="round")
+    top, bottom = 0.7, -pk.N * SQRT3 / 2 - 0.7
+    ax.annotate("", xy=(pk.X0, 0.5), xytext=(pk.X0, 2.2), arrowprops=dict(arrowstyle="-|>", color="C3", lw=2))
+    ax.text(pk.X0 + 0.3, 1.6, "F", color="C3", fontsize=12)
+    if case.p2 > 0:
+        for j in range(pk.P):
+            ax.annotate("", xy=(j, 0.5), xytext=(j, 1.2), arrowprops=dict(arrowstyle="-|>", color="C0", lw=0.8))
+        ax.text(-1.0, 1.0, "$p_2$", color="C0")
+    ax.plot([-0.5 - 0.3] * 2, [top, bottom], color="C0", lw=3)
+    ax.text(-2.3, bottom / 2, "$p_1$\n→", color="C0", ha="center")
+    right = pk.P - 0.5 + 0.3
+    ax.plot([right] * 2, [top, bottom], color="0.3" if case.right_wall == "rigid" else "C0", lw=3)
+    ax.text(right + 0.4, bottom / 2, "rigid" if case.right_wall == "rigid" else "←\n$p_1$", ha="left")
+    ax.plot([-1, pk.P], [bottom + 0.2] * 2, color="0.3", lw=3)
+    ax.set_aspect("equal")
+    ax.set_xlim(-3, pk.P + 2)
+    ax.set_ylim(bottom - 0.5, 2.6)
+    ax.set_axis_off()
+    ax.set_title(f"Fig. 1: N = {pk.N}, P = {pk.P}, $p_1$ = {case.p1:g}, $p_2$ = {case.p2:g}, F = {case.F:g}; "
+                 "one sampled state, line width ∝ contact force")
+    save(fig, stem)
+
+
+# --- Fig 2 -----------------------------------------------------------------------------
+def fig2_grain_forces(stem) -> None:
+    """Forces on grain (i, j): (a) top layer, (b) bulk, (c) bottom layer."""
+    fig, axes = plt.subplots(1, 3, figsize=(8, 3))
+    directions = {"F1": (-0.5, SQRT3 / 2), "F2": (0.5, SQRT3 / 2), "F3": (-1, 0), "F4": (1, 0),
+                  "F5": (-0.5, -SQRT3 / 2), "F6": (0.5, -SQRT3 / 2)}
+    panels = [("(a) i = 0", ["F3", "F4", "F5", "F6"], "top"), ("(b) 0 < i < N", list(directions), None),
+              ("(c) i = N", ["F1", "F2", "F3", "F4"], "floor")]
+    for ax, (title, labels, extra) in zip(axes, panels):
+        ax.grid(False)
+        ax.add_patch(plt.Circle((0, 0), 0.5, fill=False, lw=1.2))
+        for name in labels:
+            dx, dy = directions[name]
+            # forces are compressive: drawn pointing into the grain from its contact
+            ax.annotate("", xy=(0.5 * dx, 0.5 * dy), xytext=(1.1 * dx, 1.1 * dy),
+                        arrowprops=dict(arrowstyle="-|>", lw=1.2, color="C0"))
+            ax.text(1.3 * dx, 1.3 * dy, f"$F_{name[1]}^{{(i,j)}}$", ha="center", va="center")
+        if extra == "top":
+            ax.annotate("", xy=(0, 0.5), xytext=(0, 1.2), arrowprops=dict(arrowstyle="-|>", lw=1.5, color="C3"))
+            ax.text(0.1, 1.3, r"$W_{ext}^{(j)} = p_2 + \delta_{j,j_0} F$", color="C3", ha="center")
+        if extra == "floor":
+            ax.annotate("", xy=(0, -0.5), xytext=(0, -1.2), arrowprops=dict(arrowstyle="-|>", lw=1.5, color="C2"))
+            ax.text(0.1, -1.4, r"$W_{N,j}$ (floor)", color="C2", ha="center")
+        ax.set_xlim(-1.7, 1.7); ax.set_ylim(-1.7, 1.7); ax.set_aspect("equal"); ax.set_axis_off()
+        ax.set_title(title)
+    fig.suptitle(r"Fig. 2: forces on grain (i, j); $F_m^{(i,j)} \geq 0$")
+    save(fig, stem)
+
+
+# --- Fig 3 -----------------------------------------------------------------------------
+def fig3a_interior_scaling(datasets: list[xr.Dataset], depths, stem) -> None:
+    """N G(x, z) against x inside the triangle, at two depths, for every N."""
+    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    fig, axes = plt.subplots(1, len(depths), figsize=(3.6 * len(depths), 3.2), squeeze=False)
+    for ax, z in zip(axes[0], depths):
+        for ds, color in zip(datasets, _colours(len(datasets))):
+            N = int(ds.attrs["N"])
+            i = z * N
+            if abs(i - round(i)) > 1e-9:
+                continue
+            i = int(round(i))
+            x, G, err = ds.x.values[i], ds.G.values[i], ds.G_err.values[i]
+            inside = np.isfinite(x) & (np.abs(x) < z / 2 - 1e-9)
+            style, label = _style(ds, f"N = {N}", color)
+            ax.errorbar(x[inside], N * G[inside], yerr=N * err[inside], label=label, **style)
+        ax.set_xlabel("x = (X − X$_0$)/N")
+        ax.set_ylabel("N G(x, z)")
+        ax.set_title(f"z = {z:g}, |x| < z/2")
+        ax.legend(fontsize=7)
+    fig.suptitle(r"Fig. 3(a): interior scaling, $p_2 = 0$")
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def fig3b_edge_collapse(datasets: list[xr.Dataset], collapse: dict, stem) -> None:
+    """G on the lattice direction x = z/2 against z, every N, with the h(z) + c(z)/N fit."""
+    from .analysis import edge_series
+    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    fig, ax = plt.subplots(figsize=(4.5, 3.4))
+    for ds, color in zip(datasets, _colours(len(datasets))):
+        z, G, err = edge_series(ds)
+        style, label = _style(ds, f"N = {int(ds.attrs['N'])}", color)
+        ax.errorbar(z, G, yerr=err, label=label, **style)
+    lin = collapse["edge"]["h_plus_c_over_N"]
+    z, h, h_err = map(np.array, (lin["z"], lin["h"], lin["h_err"]))
+    ax.fill_between(z, h - h_err, h + h_err, color="C3", alpha=0.25, lw=0)
+    ax.plot(z, h, color="C3", lw=1.5, label=r"h(z), N → ∞ (fit h + c/N)")
+    b = collapse["edge"]["power_law"]
+    ax.set_title(f"Fig. 3(b): edge, $p_2 = 0$; fit $N^{{-b}}$: b = {b['b']:.3f} ± {b['b_err']:.3f}", fontsize=8)
+    ax.set_xlabel("z = i/N")
+    ax.set_ylabel("G(x = z/2, z)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+# --- Fig 4 -----------------------------------------------------------------------------
+def fig4a_profiles(datasets: list[xr.Dataset], layers, stem) -> None:
+    """G(i, j) against X − X0 at four depths i, for every N (F/p = 10)."""
+    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    fig, axes = plt.subplots(1, len(layers), figsize=(2.9 * len(layers), 3.0), squeeze=False, sharey=True)
+    for ax, i in zip(axes[0], layers):
+        for ds, color in zip(datasets, _colours(len(datasets))):
+            N = int(ds.attrs["N"])
+            if i > N:
+                continue
+            X = ds.X.values[i] - float(ds.attrs["X0"])
+            ok = np.isfinite(X) & (np.abs(X) <= i + 3)
+            style, label = _style(ds, f"N = {N}", color)
+            ax.errorbar(X[ok], ds.G.values[i][ok], yerr=ds.G_err.values[i][ok], label=label, **style)
+        ax.set_title(f"i = {i}")
+        ax.set_xlabel("X − X$_0$")
+    axes[0][0].set_ylabel("G(i, j)")
+    axes[0][0].legend(fontsize=7)
+    F, p = float(datasets[0].attrs["F"]), float(datasets[0].attrs["p1"])
+    fig.suptitle(f"Fig. 4(a): $p_1 = p_2 = p$ = {p:g}, F/p = {F / p:g}")
+    fig.tight_layout()
+    save(fig, stem)
+
+
+def lattice_direction(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, G, G_err) on the left lattice direction X = X0 − i/2, layers 1..N."""
+    N, X0 = int(ds.attrs["N"]), float(ds.attrs["X0"])
+    out = []
+    for i in range(1, N + 1):
+        j = int(np.nanargmin(np.abs(ds.X.values[i] - (X0 - i / 2))))
+        out.append((i, float(ds.G.values[i, j]), float(ds.G_err.values[i, j])))
+    return tuple(map(np.array, zip(*out)))
+
+
+def fig4b_lattice_direction(datasets: list[xr.Dataset], stem) -> None:
+    """G on the left lattice direction against i, for every F/p and N."""
+    ratios = sorted({float(ds.attrs["F"]) / float(ds.attrs["p1"]) for ds in datasets})
+    Ns = sorted({int(ds.attrs["N"]) for ds in datasets})
+    markers = dict(zip(Ns, "osD^v"))
+    fig, ax = plt.subplots(figsize=(4.8, 3.6))
+    for ratio, color in zip(ratios, _colours(len(ratios))):
+        for ds in sorted(datasets, key=lambda d: int(d.attrs["N"])):
+            if abs(float(ds.attrs["F"]) / float(ds.attrs["p1"]) - ratio) > 1e-9:
+                continue
+            N = int(ds.attrs["N"])
+            i, G, err = lattice_direction(ds)
+            style, label = _style(ds, f"F/p = {ratio:g}, N = {N}", color)
+            style["marker"] = markers[N]
+            ax.errorbar(i, G, yerr=err, label=label, **style)
+    ax.set_xlabel("i")
+    ax.set_ylabel("G(i, j$_0$ − i/2)   (left lattice direction)")
+    ax.axhline(0, color="0.5", lw=0.6)  # linear axis: a negative G must stay visible
+    ax.set_title("Fig. 4(b): $p_1 = p_2 = p$")
+    ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    save(fig, stem)

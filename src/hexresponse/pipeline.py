@@ -1,0 +1,261 @@
+"""The config grid: cases, their chains and shared baselines, checked before any job runs."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .case import Case, CaseError
+from .feasibility import InfeasibleCase, analyse
+from .samplers import SAMPLERS, default_sampler
+
+SAMPLING_KEYS = ("sampler", "chains", "sweeps", "burn_in", "batches", "seed")
+
+
+class ConfigError(ValueError):
+    """A bad config entry; the message names the case and the problem."""
+
+
+@dataclass(frozen=True)
+class Run:
+    """One case of the grid with its sampling settings."""
+
+    case: Case
+    sampler: str
+    chains: int
+    sweeps: int
+    burn_in: int
+    batches: int
+    seed: int
+
+    @property
+    def name(self) -> str:
+        return self.case.name
+
+    def params(self) -> dict:
+        return {**self.case.as_dict(), "sampler": self.sampler, "chains": self.chains, "sweeps": self.sweeps,
+                "burn_in": self.burn_in, "batches": self.batches, "seed": self.seed}
+
+
+def _settings(entry: dict, defaults: dict, label: str) -> dict:
+    merged = {**defaults, **{k: entry[k] for k in SAMPLING_KEYS if k in entry}}
+    for key in ("chains", "sweeps", "burn_in", "batches", "seed"):
+        value = merged.get(key)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{label}: sampling setting {key} must be an integer, got {value!r}")
+    if merged["chains"] < 2:
+        raise ConfigError(f"{label}: chains must be >= 2 (error bars need independent chains)")
+    if merged["batches"] < 32 or merged["sweeps"] < merged["batches"]:
+        raise ConfigError(f"{label}: need sweeps >= batches >= 32, got sweeps={merged['sweeps']}, batches={merged['batches']}")
+    if merged["burn_in"] < 0:
+        raise ConfigError(f"{label}: burn_in must be >= 0")
+    return merged
+
+
+def runs_from_config(config: dict, check_feasible: bool = True) -> list[Run]:
+    """Every case of the config with its settings; raises ConfigError naming the first bad one."""
+    defaults = dict(config.get("sampling", {}))
+    missing = [k for k in SAMPLING_KEYS if k not in defaults]
+    if missing:
+        raise ConfigError(f"config 'sampling' lacks {', '.join(missing)}")
+    runs, seen = [], set()
+    for n, entry in enumerate(config.get("cases") or []):
+        label = f"config case #{n + 1} {entry!r}"
+        if not isinstance(entry, dict):
+            raise ConfigError(f"{label}: a case must be a mapping with N, p1, p2, F")
+        absent = [k for k in ("N", "p1", "p2", "F") if k not in entry]
+        if absent:
+            raise ConfigError(f"{label}: missing key(s) {', '.join(absent)}")
+        unknown = set(entry) - {"N", "P", "p1", "p2", "F", "right_wall", *SAMPLING_KEYS}
+        if unknown:
+            raise ConfigError(f"{label}: unknown key(s) {', '.join(sorted(unknown))}")
+        try:
+            case = Case.build(entry["N"], entry["p1"], entry["p2"], entry["F"], P=entry.get("P"),
+                              right_wall=entry.get("right_wall", "rigid"))
+        except CaseError as err:
+            raise ConfigError(f"config case #{n + 1}: {err}") from None
+        s = _settings(entry, defaults, f"config case #{n + 1} ({case.describe()})")
+        sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]
+        if sampler not in SAMPLERS:
+            raise ConfigError(f"config case #{n + 1} ({case.describe()}): unknown sampler {sampler!r}")
+        if sampler == "metropolis" and case.right_wall != "rigid":
+            raise ConfigError(f"config case #{n + 1} ({case.describe()}): metropolis samples the rigid wall only; use hitandrun")
+        if check_feasible:
+            for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
+                try:
+                    analyse(target.system)
+                except InfeasibleCase as err:
+                    raise ConfigError(f"config case #{n + 1}: {err}") from None
+        if case.name in seen:
+            raise ConfigError(f"config case #{n + 1} ({case.describe()}) is listed twice")
+        seen.add(case.name)
+        runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"]))
+    if not runs:
+        raise ConfigError("config lists no cases")
+    return runs
+
+
+def baselines(runs: list[Run]) -> dict[str, Run]:
+    """The unloaded (F = 0) baseline of every p2 > 0 case, sampled once per packing and
+    shared by every F; it takes the longest settings among the cases that share it."""
+    out: dict[str, Run] = {}
+    for run in runs:
+        if run.case.p2 == 0:
+            continue
+        base = run.case.unloaded()
+        candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed)
+        old = out.get(base.name)
+        if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
+            out[base.name] = candidate
+    return out
+
+
+def all_chain_runs(runs: list[Run]) -> dict[str, Run]:
+    """Every sampled packing by name: the loaded cases and their shared baselines."""
+    return {**{r.name: r for r in runs}, **baselines(runs)}
+
+
+# --- figure groups ---------------------------------------------------------------------
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+
+
+def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
+    """Which cases each figure needs, by name; ConfigError if the config lacks them."""
+    f3, f4 = figures["fig3"], figures["fig4"]
+    fig3 = [r.name for r in runs if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
+            and r.case.right_wall == f3.get("right_wall", "rigid")]
+    if len({r.case.N for r in runs if r.name in fig3}) < 2:
+        raise ConfigError(f"figure fig3 and the collapse need p2 = 0 cases with p1 = {f3['p1']}, F = {f3['F']} "
+                          f"for at least two N; the config has {len(fig3)} such case(s)")
+    pressure = [r for r in runs if r.case.p2 > 0 and _close(r.case.p1, f4["p"]) and _close(r.case.p2, f4["p"])
+                and r.case.right_wall == f4.get("right_wall", "rigid")]
+    fig4b = [r.name for r in pressure if any(_close(r.case.F / f4["p"], k) for k in f4["F_over_p"])]
+    fig4a = [r.name for r in pressure if _close(r.case.F / f4["p"], f4["profile_F_over_p"])]
+    if not fig4a:
+        raise ConfigError(f"figure fig4a needs cases with p1 = p2 = {f4['p']} and F/p = {f4['profile_F_over_p']}; "
+                          "the config has none")
+    if not fig4b:
+        raise ConfigError(f"figure fig4b needs cases with p1 = p2 = {f4['p']} and F/p in {f4['F_over_p']}; the config has none")
+    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b}
+
+
+# --- job bodies called by workflow/scripts ---------------------------------------------
+class log_to:
+    """Send stderr (warnings, progress) of a job to its log file."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def __enter__(self):
+        import sys
+        from pathlib import Path
+        Path(self.path).parent.mkdir(parents=True, exist_ok=True)
+        self.stream = open(self.path, "w")
+        self.saved = sys.stderr
+        sys.stderr = self.stream
+        return self
+
+    def __exit__(self, *exc):
+        import sys
+        sys.stderr = self.saved
+        self.stream.close()
+        return False
+
+
+def _case_from_params(p: dict) -> Case:
+    return Case(int(p["N"]), int(p["P"]), float(p["p1"]), float(p["p2"]), float(p["F"]), p["right_wall"])
+
+
+def sample_job(params: dict, chain: int, out: str) -> None:
+    from .io import write_atomic
+    from .response import sample_chain
+    ds = sample_chain(_case_from_params(params), params["sampler"], int(params["sweeps"]), int(params["burn_in"]),
+                      int(params["batches"]), int(params["seed"]), chain, quiet=False)
+    write_atomic(ds, out)
+
+
+def merge_job(params: dict, loaded: list[str], unloaded: list[str], out: str) -> None:
+    import xarray as xr
+    from .io import write_atomic
+    from .response import merge_chains
+    open_all = lambda paths: [xr.load_dataset(p) for p in paths]  # noqa: E731
+    ds = merge_chains(_case_from_params(params), open_all(loaded), open_all(unloaded) or None, config=params)
+    write_atomic(ds, out)
+
+
+def state_job(params: dict, out: str) -> None:
+    """One sampled state for Fig. 1 (a short chain; its last state)."""
+    import xarray as xr
+    from .io import provenance, write_atomic
+    from .samplers import run_chain
+    case = _case_from_params(params)
+    result = run_chain(case, params["sampler"], int(params["sweeps"]), int(params["burn_in"]), 32, int(params["seed"]), 0)
+    ds = xr.Dataset({"f": ("variable", result.state)}, attrs={**case.as_dict(), **provenance(sampler=params["sampler"])})
+    write_atomic(ds, out)
+
+
+def _atomic_text(path: str, text: str) -> None:
+    import os
+    import tempfile
+    from pathlib import Path
+    target = Path(path)
+    target.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
+    with os.fdopen(fd, "w") as fh:
+        fh.write(text)
+    os.replace(tmp, target)
+
+
+def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: str, out_csv: str) -> None:
+    import json
+    import pandas as pd
+    import xarray as xr
+    from .analysis import collapse, collapse_table
+    datasets = [xr.load_dataset(p) for p in responses]
+    result = collapse(datasets, interior_depths, edge_depths)
+    result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
+                        "rhat_max": float(d.attrs["rhat_max"]), "ess_min": float(d.attrs["ess_min"])} for d in datasets]
+    _atomic_text(out_json, json.dumps(result, indent=2, sort_keys=True))
+    _atomic_text(out_csv, pd.DataFrame(collapse_table(result)).to_csv(index=False))
+
+
+def figure_job(rule: str, inputs, params: dict, stem) -> None:
+    import json
+    import xarray as xr
+    from . import figures
+    load = lambda paths: [xr.load_dataset(p) for p in paths]  # noqa: E731
+    if rule == "fig1_model":
+        figures.fig1_model(xr.load_dataset(inputs[0]), stem)
+    elif rule == "fig2_grain_forces":
+        figures.fig2_grain_forces(stem)
+    elif rule == "fig3a_interior_scaling":
+        figures.fig3a_interior_scaling(load(inputs), params["depths"], stem)
+    elif rule == "fig3b_edge_collapse":
+        with open(inputs.collapse) as fh:
+            figures.fig3b_edge_collapse(load(inputs.responses), json.load(fh), stem)
+    elif rule == "fig4a_profiles":
+        figures.fig4a_profiles(load(inputs), params["layers"], stem)
+    elif rule == "fig4b_lattice_direction":
+        figures.fig4b_lattice_direction(load(inputs), stem)
+    else:
+        raise ValueError(f"no figure function for rule {rule!r}")
+
+
+def convergence_job(responses: list[str], out_csv: str) -> None:
+    import sys
+    import pandas as pd
+    import xarray as xr
+    rows = []
+    for path in responses:
+        with xr.open_dataset(path) as d:
+            a = d.attrs
+            rows.append({"case": _case_from_params({k: a[k] for k in ("N", "P", "p1", "p2", "F", "right_wall")}).name,
+                         "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
+                         "ess_min": float(a["ess_min"]), "sampler": a["sampler"], "chains": int(a["chains"]),
+                         "sweeps": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
+                         "max_G_err": float(d.G_err.max())})
+    table = pd.DataFrame(rows)
+    bad = table[~table.converged]
+    for _, row in bad.iterrows():
+        print(f"WARNING: {row.case} has NOT converged (rhat_max={row.rhat_max:.4f}, ess_min={row.ess_min:.0f})",
+              file=sys.stderr)
+    _atomic_text(out_csv, table.to_csv(index=False))
