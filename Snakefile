@@ -21,6 +21,14 @@ try:
 except ConfigError as err:
     sys.exit(f"config error: {err}")
 
+RESULTS = config.get("results_dir", "results")
+
+
+def out(path):
+    """A path under the results directory (config key results_dir; CI uses its own)."""
+    return f"{RESULTS}/{path}"
+
+
 FIGURES = ["fig1_model", "fig2_grain_forces", "fig3a_interior_scaling", "fig3b_edge_collapse",
            "fig4a_profiles", "fig4b_lattice_direction"]
 
@@ -42,7 +50,7 @@ include: "workflow/rules/report.smk"
 rule all:
     default_target: True
     input:
-        expand("results/figures/{fig}.{ext}", fig=FIGURES, ext=["pdf", "png"]),
-        "results/analysis/collapse.json",
-        "results/analysis/collapse.csv",
-        "results/convergence.csv",
+        expand(out("figures/{fig}.{ext}"), fig=FIGURES, ext=["pdf", "png"]),
+        out("analysis/collapse.json"),
+        out("analysis/collapse.csv"),
+        out("convergence.csv"),

@@ -1,5 +1,7 @@
 # Reduced grid for CI: every rule and figure, small N, short chains. Numbers from it
 # are not physics: the figures are checked for existence and form only.
+results_dir: results/ci
+
 sampling:
   sampler: auto
   chains: 2
@@ -9,8 +11,8 @@ sampling:
   seed: 7
 
 cases:
-  - {N: 4, p1: 2, p2: 0, F: 1}
   - {N: 8, p1: 2, p2: 0, F: 1}
+  - {N: 16, p1: 2, p2: 0, F: 1}
   - {N: 6, p1: 1, p2: 1, F: 5}
   - {N: 6, p1: 1, p2: 1, F: 10}
   - {N: 8, p1: 1, p2: 1, F: 10}

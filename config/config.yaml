@@ -1,5 +1,7 @@
 # The paper grid. Add a case by adding a line under `cases`; any sampling setting
 # may be overridden per case. Errors: see docs/statistics.md.
+results_dir: results
+
 sampling:
   sampler: auto        # metropolis for p2 = 0 (rigid wall), hitandrun otherwise
   chains: 4

@@ -3,6 +3,7 @@ description: hexresponse configuration (checked by snakemake.utils.validate; phy
 type: object
 required: [sampling, cases, analysis, figures]
 properties:
+  results_dir: {type: string, description: where every output goes (default results)}
   sampling:
     type: object
     description: defaults for every case; a case may override any of them

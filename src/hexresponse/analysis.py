@@ -79,6 +79,9 @@ def collapse(datasets: list[xr.Dataset], interior_depths=(0.5, 0.8), edge_depths
                 x, G, err = interior_profile(by_N[N], int(round(layers[N])))
                 g, e = _interp(np.array([xg]), x, G, err)
                 rows.append((N, len(points) - 1)); ys.append(np.log(g[0])); sigmas.append(max(e[0] / g[0], 1e-12))
+    if not points:
+        raise ValueError(f"the interior collapse found no grain inside the triangle at the depths {list(interior_depths)} "
+                         f"shared by every N = {list(Ns)} (depths not shared: {skipped}); choose larger N or other depths")
     if points:
         design = np.zeros((len(ys), 1 + len(points)))
         for r, (N, p) in enumerate(rows):

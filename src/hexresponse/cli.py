@@ -49,6 +49,8 @@ def build_parser() -> argparse.ArgumentParser:
     _case_arguments(p)
     _sampling_arguments(p)
     p.add_argument("--chains", type=int, default=4)
+    p = sub.add_parser("check-outputs", help="check that a pipeline run's outputs exist and are well-formed")
+    p.add_argument("--config", required=True, help="the config the pipeline ran with")
     return parser
 
 
@@ -77,10 +79,23 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt  # SIGTERM (snakemake, SLURM) unwinds like Ctrl-C: no partial file
 
 
+def _check_outputs(config_path: str) -> int:
+    import yaml
+    from .pipeline import check_outputs
+    with open(config_path) as fh:
+        problems = check_outputs(yaml.safe_load(fh))
+    for problem in problems:
+        print(f"bad output: {problem}", file=sys.stderr)
+    print("outputs: all present and well-formed" if not problems else f"outputs: {len(problems)} problem(s)")
+    return 1 if problems else 0
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
     from .response import exact_dataset, merge_chains, sample_chain
+    if args.command == "check-outputs":
+        return _check_outputs(args.config)
     try:
         if args.command == "exact":
             case = _case(args)

@@ -259,3 +259,57 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
         print(f"WARNING: {row.case} has NOT converged (rhat_max={row.rhat_max:.4f}, ess_min={row.ess_min:.0f})",
               file=sys.stderr)
     _atomic_text(out_csv, table.to_csv(index=False))
+
+
+FIGURE_NAMES = ("fig1_model", "fig2_grain_forces", "fig3a_interior_scaling", "fig3b_edge_collapse",
+                "fig4a_profiles", "fig4b_lattice_direction")
+RESPONSE_VARIABLES = ("G", "G_err", "W", "W_err", "W0", "W0_err", "X", "x", "z")
+RESPONSE_ATTRS = ("N", "P", "p1", "p2", "F", "right_wall", "sampler", "sweeps", "chains", "seed",
+                  "rhat_max", "ess_min", "hexresponse_version", "git_commit", "package_versions", "config", "seeds")
+
+
+def check_outputs(config: dict) -> list[str]:
+    """Problems with a finished run's outputs (empty list: every output exists and is well-formed)."""
+    import json
+    from pathlib import Path
+    import numpy as np
+    import pandas as pd
+    import xarray as xr
+    root = Path(config.get("results_dir", "results"))
+    runs = runs_from_config(config, check_feasible=False)
+    problems = []
+    for name in FIGURE_NAMES:
+        for ext, magic in (("pdf", b"%PDF"), ("png", b"\x89PNG")):
+            path = root / "figures" / f"{name}.{ext}"
+            if not path.exists() or path.stat().st_size < 1000 or path.read_bytes()[:4] != magic:
+                problems.append(f"{path}: missing, tiny or not a {ext.upper()}")
+    for run in runs:
+        path = root / "response" / f"{run.name}.nc"
+        if not path.exists():
+            problems.append(f"{path}: missing")
+            continue
+        with xr.open_dataset(path) as ds:
+            problems += [f"{path}: no variable {v}" for v in RESPONSE_VARIABLES if v not in ds.variables]
+            problems += [f"{path}: no attribute {a}" for a in RESPONSE_ATTRS if a not in ds.attrs]
+            if ds.G.dims != ("i", "j") or ds.sizes["i"] != run.case.N + 1 or ds.sizes["j"] != run.case.P:
+                problems.append(f"{path}: G has the wrong shape")
+            rows = np.nansum(ds.G.values, axis=1)
+            if not np.allclose(rows, 1.0, atol=1e-8):
+                problems.append(f"{path}: sum rule broken, row sums {rows}")
+            if not np.all(np.nan_to_num(ds.G_err.values) >= 0):
+                problems.append(f"{path}: negative error bars")
+    collapse_path = root / "analysis" / "collapse.json"
+    try:
+        result = json.loads(collapse_path.read_text())
+        for key in ("a", "a_err", "chi2_dof"):
+            if not np.isfinite(result["interior"][key]):
+                problems.append(f"{collapse_path}: interior {key} is not finite")
+        if not np.isfinite(result["edge"]["power_law"]["b"]):
+            problems.append(f"{collapse_path}: edge b is not finite")
+        pd.read_csv(root / "analysis" / "collapse.csv")
+    except (OSError, KeyError, ValueError) as err:
+        problems.append(f"{collapse_path}: {err}")
+    table_path = root / "convergence.csv"
+    if not table_path.exists() or len(pd.read_csv(table_path)) != len(runs):
+        problems.append(f"{table_path}: missing or not one row per case")
+    return problems

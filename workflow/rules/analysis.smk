@@ -1,16 +1,16 @@
 rule collapse:
     input:
-        lambda w: expand("results/response/{case}.nc", case=GROUPS["fig3"]),
+        lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig3"]),
     output:
-        json="results/analysis/collapse.json",
-        csv="results/analysis/collapse.csv",
+        json=out("analysis/collapse.json"),
+        csv=out("analysis/collapse.csv"),
     params:
         interior_depths=config["analysis"]["interior_depths"],
         edge_depths=config["analysis"]["edge_depths"],
     log:
-        "results/logs/analysis/collapse.log",
+        out("logs/analysis/collapse.log"),
     benchmark:
-        "results/benchmarks/analysis/collapse.tsv"
+        out("benchmarks/analysis/collapse.tsv")
     threads: 1
     resources:
         mem_mb=1000,

@@ -3,14 +3,14 @@
 
 rule fig1_model:
     input:
-        "results/state/fig1_state.nc",
+        out("state/fig1_state.nc"),
     output:
-        pdf="results/figures/fig1_model.pdf",
-        png=report("results/figures/fig1_model.png", caption="../report/fig1_model.rst", category="Figures"),
+        pdf=out("figures/fig1_model.pdf"),
+        png=report(out("figures/fig1_model.png"), caption="../report/fig1_model.rst", category="Figures"),
     log:
-        "results/logs/figures/fig1_model.log",
+        out("logs/figures/fig1_model.log"),
     benchmark:
-        "results/benchmarks/figures/fig1_model.tsv"
+        out("benchmarks/figures/fig1_model.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -20,12 +20,12 @@ rule fig1_model:
 
 rule fig2_grain_forces:
     output:
-        pdf="results/figures/fig2_grain_forces.pdf",
-        png=report("results/figures/fig2_grain_forces.png", caption="../report/fig2_grain_forces.rst", category="Figures"),
+        pdf=out("figures/fig2_grain_forces.pdf"),
+        png=report(out("figures/fig2_grain_forces.png"), caption="../report/fig2_grain_forces.rst", category="Figures"),
     log:
-        "results/logs/figures/fig2_grain_forces.log",
+        out("logs/figures/fig2_grain_forces.log"),
     benchmark:
-        "results/benchmarks/figures/fig2_grain_forces.tsv"
+        out("benchmarks/figures/fig2_grain_forces.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -35,16 +35,16 @@ rule fig2_grain_forces:
 
 rule fig3a_interior_scaling:
     input:
-        lambda w: expand("results/response/{case}.nc", case=GROUPS["fig3"]),
+        lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig3"]),
     output:
-        pdf="results/figures/fig3a_interior_scaling.pdf",
-        png=report("results/figures/fig3a_interior_scaling.png", caption="../report/fig3a_interior_scaling.rst", category="Figures"),
+        pdf=out("figures/fig3a_interior_scaling.pdf"),
+        png=report(out("figures/fig3a_interior_scaling.png"), caption="../report/fig3a_interior_scaling.rst", category="Figures"),
     params:
         depths=config["analysis"]["interior_depths"],
     log:
-        "results/logs/figures/fig3a_interior_scaling.log",
+        out("logs/figures/fig3a_interior_scaling.log"),
     benchmark:
-        "results/benchmarks/figures/fig3a_interior_scaling.tsv"
+        out("benchmarks/figures/fig3a_interior_scaling.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -54,15 +54,15 @@ rule fig3a_interior_scaling:
 
 rule fig3b_edge_collapse:
     input:
-        responses=lambda w: expand("results/response/{case}.nc", case=GROUPS["fig3"]),
-        collapse="results/analysis/collapse.json",
+        responses=lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig3"]),
+        collapse=out("analysis/collapse.json"),
     output:
-        pdf="results/figures/fig3b_edge_collapse.pdf",
-        png=report("results/figures/fig3b_edge_collapse.png", caption="../report/fig3b_edge_collapse.rst", category="Figures"),
+        pdf=out("figures/fig3b_edge_collapse.pdf"),
+        png=report(out("figures/fig3b_edge_collapse.png"), caption="../report/fig3b_edge_collapse.rst", category="Figures"),
     log:
-        "results/logs/figures/fig3b_edge_collapse.log",
+        out("logs/figures/fig3b_edge_collapse.log"),
     benchmark:
-        "results/benchmarks/figures/fig3b_edge_collapse.tsv"
+        out("benchmarks/figures/fig3b_edge_collapse.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -72,16 +72,16 @@ rule fig3b_edge_collapse:
 
 rule fig4a_profiles:
     input:
-        lambda w: expand("results/response/{case}.nc", case=GROUPS["fig4a"]),
+        lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig4a"]),
     output:
-        pdf="results/figures/fig4a_profiles.pdf",
-        png=report("results/figures/fig4a_profiles.png", caption="../report/fig4a_profiles.rst", category="Figures"),
+        pdf=out("figures/fig4a_profiles.pdf"),
+        png=report(out("figures/fig4a_profiles.png"), caption="../report/fig4a_profiles.rst", category="Figures"),
     params:
         layers=config["figures"]["fig4"]["layers"],
     log:
-        "results/logs/figures/fig4a_profiles.log",
+        out("logs/figures/fig4a_profiles.log"),
     benchmark:
-        "results/benchmarks/figures/fig4a_profiles.tsv"
+        out("benchmarks/figures/fig4a_profiles.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -91,14 +91,14 @@ rule fig4a_profiles:
 
 rule fig4b_lattice_direction:
     input:
-        lambda w: expand("results/response/{case}.nc", case=GROUPS["fig4b"]),
+        lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig4b"]),
     output:
-        pdf="results/figures/fig4b_lattice_direction.pdf",
-        png=report("results/figures/fig4b_lattice_direction.png", caption="../report/fig4b_lattice_direction.rst", category="Figures"),
+        pdf=out("figures/fig4b_lattice_direction.pdf"),
+        png=report(out("figures/fig4b_lattice_direction.png"), caption="../report/fig4b_lattice_direction.rst", category="Figures"),
     log:
-        "results/logs/figures/fig4b_lattice_direction.log",
+        out("logs/figures/fig4b_lattice_direction.log"),
     benchmark:
-        "results/benchmarks/figures/fig4b_lattice_direction.tsv"
+        out("benchmarks/figures/fig4b_lattice_direction.tsv")
     threads: 1
     resources:
         mem_mb=1000,

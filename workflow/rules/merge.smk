@@ -1,5 +1,5 @@
 def chain_files(packing):
-    return expand("results/chains/{packing}/chain{chain}.nc", packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+    return expand(out("chains/{packing}/chain{chain}.nc"), packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 
 
 def baseline_files(case):
@@ -12,13 +12,13 @@ rule merge_response:
         loaded=lambda w: chain_files(w.case),
         unloaded=lambda w: baseline_files(w.case),
     output:
-        "results/response/{case}.nc",
+        out("response/{case}.nc"),
     params:
         run=lambda w: RUNS[w.case].params(),
     log:
-        "results/logs/merge/{case}.log",
+        out("logs/merge/{case}.log"),
     benchmark:
-        "results/benchmarks/merge/{case}.tsv"
+        out("benchmarks/merge/{case}.tsv")
     threads: 1
     resources:
         mem_mb=1000,

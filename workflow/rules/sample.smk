@@ -4,13 +4,13 @@
 
 rule sample_chain:
     output:
-        "results/chains/{packing}/chain{chain}.nc",
+        out("chains/{packing}/chain{chain}.nc"),
     params:
         run=lambda w: CHAIN_RUNS[w.packing].params(),
     log:
-        "results/logs/sample/{packing}/chain{chain}.log",
+        out("logs/sample/{packing}/chain{chain}.log"),
     benchmark:
-        "results/benchmarks/sample/{packing}/chain{chain}.tsv"
+        out("benchmarks/sample/{packing}/chain{chain}.tsv")
     threads: 1
     resources:
         mem_mb=1000,
@@ -21,13 +21,13 @@ rule sample_chain:
 
 rule sample_state:
     output:
-        "results/state/fig1_state.nc",
+        out("state/fig1_state.nc"),
     params:
         run=config["figures"]["fig1"],
     log:
-        "results/logs/sample/fig1_state.log",
+        out("logs/sample/fig1_state.log"),
     benchmark:
-        "results/benchmarks/sample/fig1_state.tsv"
+        out("benchmarks/sample/fig1_state.tsv")
     threads: 1
     resources:
         mem_mb=1000,

@@ -1,0 +1,30 @@
+# Two entry points on a fresh machine (see README):
+#   make figures   install, then regenerate every figure of the paper grid (snakemake -j2)
+#   make test      install, then run the tests and the reduced CI grid
+VENV := .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: install figures test pytest ci-grid
+
+$(STAMP): environment-lock.txt pyproject.toml
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install --quiet --require-hashes -r environment-lock.txt
+	$(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e .
+	touch $@
+
+install: $(STAMP)
+
+figures: $(STAMP)
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
+
+pytest: $(STAMP)
+	$(PY) -m pytest
+
+ci-grid: $(STAMP)
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/ci.yaml --quiet rules
+	$(PY) -m hexresponse check-outputs --config config/ci.yaml
+	@# a second run must find nothing to do
+	$(VENV)/bin/snakemake -n --workflow-profile profiles/default --configfile config/ci.yaml 2>&1 | grep -q "Nothing to be done"
+
+test: pytest ci-grid
