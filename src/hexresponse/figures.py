@@ -225,3 +225,33 @@ def fig4b_lattice_direction(datasets: list[xr.Dataset], stem) -> None:
     ax.legend(fontsize=6, ncol=2)
     fig.tight_layout()
     save(fig, stem)
+
+
+def geometry_sketch(packing: Packing, stem) -> None:
+    """docs/ drawing: grain labels (i, j), contacts, walls and F1..F6 on one bulk grain."""
+    pk = packing
+    fig, ax = plt.subplots(figsize=(6.5, 3.6))
+    ax.grid(False)
+    for g in range(pk.n_grains):
+        ax.add_patch(plt.Circle((pk.X[g], pk.y[g]), 0.5, fill=False, lw=0.6, color="0.5"))
+        ax.text(pk.X[g], pk.y[g], f"{pk.layer_of[g]},{pk.column_of[g]}", ha="center", va="center", fontsize=6)
+    for (a, b) in pk.contacts:
+        ax.plot([pk.X[a], pk.X[b]], [pk.y[a], pk.y[b]], color="C0", lw=0.5, alpha=0.5)
+    g = pk.grain_index(2, 2)
+    for k, name in enumerate(("F1", "F2", "F3", "F4", "F5", "F6")):
+        h = pk.neighbours[g, k]
+        mid = ((pk.X[g] + pk.X[h]) / 2, (pk.y[g] + pk.y[h]) / 2)
+        ax.text(*mid, name, color="C3", fontsize=7, ha="center", va="center",
+                bbox=dict(boxstyle="round,pad=0.1", fc="white", ec="none"))
+    bottom = -pk.N * SQRT3 / 2 - 0.6
+    ax.plot([-0.75] * 2, [0.6, bottom], color="C0", lw=3)
+    ax.text(-1.0, bottom / 2, "piston $p_1$", rotation=90, ha="right", va="center", fontsize=7)
+    ax.plot([pk.P - 0.25] * 2, [0.6, bottom], color="0.3", lw=3)
+    ax.text(pk.P, bottom / 2, "rigid or piston", rotation=90, ha="left", va="center", fontsize=7)
+    ax.plot([-0.75, pk.P - 0.25], [bottom] * 2, color="0.3", lw=3)
+    ax.annotate("", xy=(pk.X0, 0.5), xytext=(pk.X0, 1.4), arrowprops=dict(arrowstyle="-|>", color="C3"))
+    ax.text(pk.X0 + 0.2, 1.2, "$p_2 + F$", color="C3", fontsize=7)
+    ax.set_aspect("equal"); ax.set_axis_off()
+    ax.set_xlim(-1.6, pk.P + 0.8); ax.set_ylim(bottom - 0.4, 1.6)
+    ax.set_title(f"N = {pk.N}, P = {pk.P}: layers i = 0..N, grains labelled i,j", fontsize=8)
+    save(fig, stem)
