@@ -66,26 +66,20 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     A, b = system.A.tocsc(), system.b
     n = system.n_vars
     scale = _scale(system)
-    first = _lp(np.zeros(n), A, b, [(0, None)] * n)
-    if first.status != 0:
+    # One homogenised LP finds every force that can be positive (Freund, Roundy & Todd 1985):
+    # A f = lam b, lam >= 1, 0 <= t <= 1, t <= f, maximise sum t. Scaled solutions add, so
+    # t_k = 1 at the optimum for every force that is positive in some state.
+    I = sp.identity(n, format="csc")
+    c = np.concatenate([np.zeros(n + 1), -np.ones(n)])
+    A_eq = sp.hstack([A, sp.csc_matrix(-b.reshape(-1, 1)), sp.csc_matrix((A.shape[0], n))])
+    A_ub = sp.hstack([-I, sp.csc_matrix((n, 1)), I])
+    res = _lp(c, A_eq, np.zeros(A.shape[0]), [(0, None)] * n + [(1, None)] + [(0, 1)] * n,
+              A_ub=A_ub, b_ub=np.zeros(n))
+    if res.status == 2:
         raise InfeasibleCase(f"{describe_case(system)} is infeasible: {_infeasibility_reason(system)}")
-
-    # Grow the set of forces seen positive until an LP finds no new one.
-    positive = first.x > tol * scale
-    undecided = np.flatnonzero(~positive)
-    while undecided.size:
-        m = undecided.size
-        # variables (f, t): maximise sum t, 0 <= t_k <= min(f_k, scale)
-        c = np.concatenate([np.zeros(n), -np.ones(m)])
-        A_eq = sp.hstack([A, sp.csc_matrix((A.shape[0], m))])
-        A_ub = sp.hstack([-sp.csc_matrix((np.ones(m), (np.arange(m), undecided)), shape=(m, n)),
-                          sp.identity(m)])
-        res = _lp(c, A_eq, b, [(0, None)] * n + [(0, scale)] * m, A_ub=A_ub, b_ub=np.zeros(m))
-        found = undecided[res.x[n + np.arange(m)] > tol * scale]
-        if found.size == 0:
-            break
-        positive[found] = True
-        undecided = np.flatnonzero(~positive)
+    if res.status != 0:
+        raise InfeasibleCase(f"{describe_case(system)}: the feasibility linear program failed ({res.message})")
+    positive = res.x[n + 1:] > 0.5
 
     # Chebyshev-like centre: maximise the smallest positive force.
     pos = np.flatnonzero(positive)

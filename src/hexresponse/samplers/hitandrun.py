@@ -19,6 +19,7 @@ import numba
 import numpy as np
 import scipy.linalg
 import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from ..feasibility import Hull
 from ..forces import ForceSystem
@@ -44,6 +45,35 @@ def wheel_vectors(system: ForceSystem) -> sp.csr_matrix:
     return sp.csr_matrix((vals, (rows, cols)), shape=(n, system.n_vars))
 
 
+DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
+
+
+def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
+    """Orthonormal basis of {v : A v = 0, v orthogonal to every wheel}, as columns.
+
+    Small systems: dense SVDs. Large ones: these are the zero modes of the sparse
+    positive semi-definite M = A^T A + Wh^T Wh, found by shift-invert Lanczos; the gap
+    above zero is ~1e-3 at N = 40, so they come out at machine precision.
+    """
+    n = A.shape[1]
+    if n <= DENSE_LIMIT:
+        null = scipy.linalg.null_space(A.toarray())
+        if wheels.shape[0] == 0:
+            return null
+        return null @ scipy.linalg.null_space((null.T @ wheels.T.toarray()).T)
+    M = (A.T @ A + wheels.T @ wheels).tocsc()
+    k = min(n - 2, 64)
+    while True:
+        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14)
+        zero = np.abs(values) < 1e-9
+        if not zero.all() or k == n - 2:
+            break
+        k = min(n - 2, 2 * k)
+    modes = vectors[:, zero]
+    assert abs(A @ modes).max() < 1e-11 and (wheels.shape[0] == 0 or abs(wheels @ modes).max() < 1e-11)
+    return modes
+
+
 @dataclass
 class DirectionSet:
     """Move directions in the reduced variables (forces that can be positive)."""
@@ -58,19 +88,14 @@ class DirectionSet:
 def direction_set(hull: Hull) -> DirectionSet:
     system = hull.system
     pos = np.flatnonzero(hull.positive)
-    A = system.A[:, pos].toarray()
+    A_sparse = system.A[:, pos].tocsr()
     wheels = wheel_vectors(system)
     keep = np.asarray(abs(wheels[:, ~hull.positive]).sum(axis=1)).ravel() == 0
     wheels = wheels[keep][:, pos]
     if wheels.shape[0]:
-        residual = np.abs(A @ wheels.T.toarray()).max()
+        residual = abs(A_sparse @ wheels.T).max()
         assert residual < 1e-12, f"wheel is not a self-stress: {residual}"
-    null = scipy.linalg.null_space(A)                   # (n_pos, d)
-    if wheels.shape[0]:
-        in_null = null.T @ wheels.T.toarray()           # wheels in null-space coordinates
-        boundary = null @ scipy.linalg.null_space(in_null.T)
-    else:
-        boundary = null
+    boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
     all_dirs = sp.vstack([wheels, sp.csr_matrix(boundary.T)]).tocsr()
     all_dirs.sort_indices()
