@@ -7,7 +7,7 @@ import sys
 
 from .case import Case, CaseError
 from .exact import TooLargeForExact
-from .feasibility import InfeasibleCase, analyse
+from .feasibility import InfeasibleCase, check_feasible
 from .io import write_atomic
 from .samplers import SAMPLERS, SamplerError, default_sampler
 
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
         if args.command == "response" and case.p2 > 0:
             targets.append(case.unloaded())
         for target in targets:
-            analyse(target.system)  # infeasible cases stop here, before any sampling
+            check_feasible(target.system)  # infeasible cases stop here, before any sampling
         if args.command == "sample":
             ds = sample_chain(targets[0], sampler, args.sweeps, burn_in, args.batches, args.seed, args.chain, args.quiet)
             write_atomic(ds, args.out)

@@ -61,6 +61,14 @@ def _infeasibility_reason(system: ForceSystem) -> str:
             "or the pressures are incompatible)")
 
 
+def check_feasible(system: ForceSystem) -> None:
+    """Raise InfeasibleCase unless some state exists (one plain LP: cheap, for config checks)."""
+    A = system.A.tocsc()
+    res = _lp(np.zeros(system.n_vars), A, system.b, [(0, None)] * system.n_vars)
+    if res.status == 2:
+        raise InfeasibleCase(f"{describe_case(system)} is infeasible: {_infeasibility_reason(system)}")
+
+
 def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     """Check feasibility, find the forced-zero forces and a relative-interior point."""
     A, b = system.A.tocsc(), system.b

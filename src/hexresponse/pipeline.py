@@ -4,7 +4,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from .case import Case, CaseError
-from .feasibility import InfeasibleCase, analyse
+from .feasibility import InfeasibleCase, check_feasible
 from .samplers import SAMPLERS, default_sampler
 
 SAMPLING_KEYS = ("sampler", "chains", "sweeps", "burn_in", "batches", "seed")
@@ -50,7 +50,7 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
     return merged
 
 
-def runs_from_config(config: dict, check_feasible: bool = True) -> list[Run]:
+def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     """Every case of the config with its settings; raises ConfigError naming the first bad one."""
     defaults = dict(config.get("sampling", {}))
     missing = [k for k in SAMPLING_KEYS if k not in defaults]
@@ -78,10 +78,10 @@ def runs_from_config(config: dict, check_feasible: bool = True) -> list[Run]:
             raise ConfigError(f"config case #{n + 1} ({case.describe()}): unknown sampler {sampler!r}")
         if sampler == "metropolis" and case.right_wall != "rigid":
             raise ConfigError(f"config case #{n + 1} ({case.describe()}): metropolis samples the rigid wall only; use hitandrun")
-        if check_feasible:
+        if feasibility:
             for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
                 try:
-                    analyse(target.system)
+                    check_feasible(target.system)
                 except InfeasibleCase as err:
                     raise ConfigError(f"config case #{n + 1}: {err}") from None
         if case.name in seen:
@@ -276,7 +276,7 @@ def check_outputs(config: dict) -> list[str]:
     import pandas as pd
     import xarray as xr
     root = Path(config.get("results_dir", "results"))
-    runs = runs_from_config(config, check_feasible=False)
+    runs = runs_from_config(config, feasibility=False)
     problems = []
     for name in FIGURE_NAMES:
         for ext, magic in (("pdf", b"%PDF"), ("png", b"\x89PNG")):

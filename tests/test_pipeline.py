@@ -1,0 +1,79 @@
+"""Config validation and the grid's structure; a bad config stops snakemake with one message."""
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from hexresponse.pipeline import ConfigError, baselines, figure_groups, runs_from_config
+
+ROOT = Path(__file__).resolve().parents[1]
+CI = yaml.safe_load((ROOT / "config" / "ci.yaml").read_text())
+PAPER = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+
+
+def with_case(case: dict, config=CI) -> dict:
+    c = copy.deepcopy(config)
+    c["cases"].append(case)
+    return c
+
+
+@pytest.mark.parametrize("case,problem", [
+    ({"N": 6, "p1": 1, "p2": 0}, "missing key(s) F"),
+    ({"N": 6.5, "p1": 1, "p2": 0, "F": 1}, "N must be an integer"),
+    ({"N": 6, "p1": "one", "p2": 0, "F": 1}, "p1 must be a number"),
+    ({"N": 6, "P": 12, "p1": 1, "p2": 0, "F": 1}, "P must be odd"),
+    ({"N": 6, "p1": -1, "p2": 0, "F": 1}, "pressures must be >= 0"),
+    ({"N": 2, "P": 3, "p1": 0.1, "p2": 0, "F": 10}, "infeasible"),
+    ({"N": 6, "p1": 0, "p2": 1, "F": 1}, "infeasible"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "right_wall": "piston", "sampler": "metropolis"}, "rigid wall only"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "colour": "red"}, "unknown key(s) colour"),
+])
+def test_bad_case_is_named_with_its_problem(case, problem):
+    with pytest.raises(ConfigError) as err:
+        runs_from_config(with_case(case))
+    assert problem in str(err.value)
+    assert f"#{len(CI['cases']) + 1}" in str(err.value)
+
+
+def test_paper_grid_and_shared_baselines():
+    runs = runs_from_config(PAPER, feasibility=False)
+    assert {(r.case.N, r.case.F) for r in runs if r.case.p2 == 0} == {(N, 1.0) for N in (10, 20, 30, 40)}
+    assert {(r.case.N, r.case.F) for r in runs if r.case.p2 > 0} == {(N, F) for N in (20, 30, 40) for F in (5.0, 10.0, 15.0)}
+    base = baselines(runs)
+    assert sorted(b.case.N for b in base.values()) == [20, 30, 40]   # one baseline per packing, shared by F
+    assert all(b.case.F == 0 for b in base.values())
+    groups = figure_groups(runs, PAPER["figures"])
+    assert len(groups["fig3"]) == 4 and len(groups["fig4a"]) == 3 and len(groups["fig4b"]) == 9
+    assert {r.sampler for r in runs if r.case.p2 == 0} == {"metropolis"}
+
+
+def test_missing_figure_cases_give_a_clear_message():
+    c = copy.deepcopy(CI)
+    c["cases"] = [x for x in c["cases"] if x["p2"] == 0]
+    runs = runs_from_config(c)
+    with pytest.raises(ConfigError, match="fig4a needs cases with p1 = p2 = 1"):
+        figure_groups(runs, c["figures"])
+
+
+def snakemake_dry_run(config: dict, tmp_path):
+    path = tmp_path / "config.yaml"
+    path.write_text(yaml.safe_dump(config))
+    return subprocess.run([sys.executable, "-m", "snakemake", "-n", "--configfile", str(path), "--cores", "1"],
+                          cwd=ROOT, capture_output=True, text=True, timeout=300)
+
+
+def test_snakemake_stops_on_an_infeasible_case_with_one_message(tmp_path):
+    out = snakemake_dry_run(with_case({"N": 2, "P": 3, "p1": 0.1, "p2": 0, "F": 10}), tmp_path)
+    assert out.returncode != 0
+    text = out.stdout + out.stderr
+    assert "config error: config case #6: case N=2, P=3, p1=0.1, p2=0, F=10, right_wall=rigid is infeasible" in text
+    assert "Traceback" not in text
+
+
+def test_snakemake_schema_rejects_a_wrong_type(tmp_path):
+    out = snakemake_dry_run(with_case({"N": 6, "p1": 1, "p2": 0, "F": "heavy"}), tmp_path)
+    assert out.returncode != 0
+    assert "heavy" in out.stdout + out.stderr and "Traceback" not in out.stdout + out.stderr
