@@ -54,3 +54,5 @@ rule all:
         out("analysis/collapse.json"),
         out("analysis/collapse.csv"),
         out("convergence.csv"),
+        # every chain is a target too, so a deleted chain is resampled (and only it)
+        [f for packing in CHAIN_RUNS for f in chain_files(packing)],

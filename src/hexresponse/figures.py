@@ -20,6 +20,7 @@ import xarray as xr  # noqa: E402
 from .case import Case  # noqa: E402
 from .forces import ForceSystem, Loads  # noqa: E402
 from .geometry import SQRT3, Packing  # noqa: E402
+from .io import _umask  # noqa: E402
 
 plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
                      "pdf.fonttype": 42, "svg.hashsalt": "hexresponse", "path.simplify": False})
@@ -35,6 +36,7 @@ def save(fig, stem) -> None:
         os.close(fd)
         try:
             fig.savefig(tmp, format=ext, metadata=METADATA[ext], bbox_inches="tight")
+            os.chmod(tmp, 0o666 & ~_umask())
             os.replace(tmp, stem.with_suffix(f".{ext}"))
         finally:
             if os.path.exists(tmp):

@@ -72,6 +72,12 @@ def response_dataset(case: Case, W, W_err, W0, W0_err, attrs: dict, extra_vars: 
     return xr.Dataset(data, coords=coords, attrs={**base, **attrs})
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
 def write_atomic(ds: xr.Dataset, path) -> None:
     """Write netCDF to a temporary file beside `path`, then rename: never a half-written file."""
     path = Path(path)
@@ -80,6 +86,7 @@ def write_atomic(ds: xr.Dataset, path) -> None:
     os.close(fd)
     try:
         ds.to_netcdf(tmp, engine="netcdf4")
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are meant to be shared
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):

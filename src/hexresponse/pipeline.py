@@ -202,6 +202,8 @@ def _atomic_text(path: str, text: str) -> None:
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
     with os.fdopen(fd, "w") as fh:
         fh.write(text)
+    from .io import _umask
+    os.chmod(tmp, 0o666 & ~_umask())
     os.replace(tmp, target)
 
 
