@@ -175,8 +175,7 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
         raise SamplerError(f"{case.describe()}: need sweeps >= batches >= 1, got sweeps={sweeps}, batches={n_batches}")
     hull = analyse(case.system)
     engine = _MetropolisChain(case, hull) if sampler == "metropolis" else _HitAndRunChain(case, hull)
-    from .metropolis import seed_generator
-    seed_generator(_numba_seed(case, seed, chain))
+    metropolis.seed_generator(_numba_seed(case, seed, chain))  # numba's generator, apart from numpy's
     batch_size = sweeps // n_batches
     n_grains = case.packing.n_grains
     batch_sum = np.zeros((n_batches, n_grains))
