@@ -23,7 +23,7 @@ from .forces import ForceSystem, Loads
 from .geometry import SQRT3, Packing
 from .qcoords import QMap
 
-MAX_EXACT_DIMENSION = 9
+MAX_EXACT_DIMENSION = 7  # verified: 2-4 s here; dimension 9 did not finish in 5 minutes
 
 
 class TooLargeForExact(ValueError):
