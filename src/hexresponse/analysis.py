@@ -82,15 +82,14 @@ def collapse(datasets: list[xr.Dataset], interior_depths=(0.5, 0.8), edge_depths
     if not points:
         raise ValueError(f"the interior collapse found no grain inside the triangle at the depths {list(interior_depths)} "
                          f"shared by every N = {list(Ns)} (depths not shared: {skipped}); choose larger N or other depths")
-    if points:
-        design = np.zeros((len(ys), 1 + len(points)))
-        for r, (N, p) in enumerate(rows):
-            design[r, 0] = -np.log(N)
-            design[r, 1 + p] = 1.0
-        coef, cov, chi2, dof = _wls(design, np.array(ys), np.array(sigmas))
-        result["interior"] = {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof,
-                              "dof": dof, "depths": [z for z in interior_depths if z not in skipped],
-                              "depths_not_shared": skipped, "n_points": len(points)}
+    design = np.zeros((len(ys), 1 + len(points)))
+    for r, (N, p) in enumerate(rows):
+        design[r, 0] = -np.log(N)
+        design[r, 1 + p] = 1.0
+    coef, cov, chi2, dof = _wls(design, np.array(ys), np.array(sigmas))
+    result["interior"] = {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof,
+                          "dof": dof, "depths": [z for z in interior_depths if z not in skipped],
+                          "depths_not_shared": skipped, "n_points": len(points)}
 
     # edge: interpolate along z; fit N^-b h(z), and h(z) + c(z)/N
     z_grid = np.array(sorted(set(edge_depths) | set(np.round(np.linspace(0.1, 0.9, 17), 6))))

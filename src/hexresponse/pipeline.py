@@ -1,7 +1,9 @@
 """The config grid: cases, their chains and shared baselines, checked before any job runs."""
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
+from pathlib import Path
 
 from .case import Case, CaseError
 from .feasibility import InfeasibleCase, check_feasible
@@ -146,8 +148,6 @@ class log_to:
         self.path = path
 
     def __enter__(self):
-        import sys
-        from pathlib import Path
         Path(self.path).parent.mkdir(parents=True, exist_ok=True)
         self.stream = open(self.path, "w")
         self.saved = sys.stderr
@@ -155,7 +155,6 @@ class log_to:
         return self
 
     def __exit__(self, *exc):
-        import sys
         sys.stderr = self.saved
         self.stream.close()
         return False
@@ -196,7 +195,6 @@ def state_job(params: dict, out: str) -> None:
 def _atomic_text(path: str, text: str) -> None:
     import os
     import tempfile
-    from pathlib import Path
     target = Path(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
@@ -243,7 +241,6 @@ def figure_job(rule: str, inputs, params: dict, stem) -> None:
 
 
 def convergence_job(responses: list[str], out_csv: str) -> None:
-    import sys
     import pandas as pd
     import xarray as xr
     rows = []
@@ -273,7 +270,6 @@ RESPONSE_ATTRS = ("N", "P", "p1", "p2", "F", "right_wall", "sampler", "sweeps", 
 def check_outputs(config: dict) -> list[str]:
     """Problems with a finished run's outputs (empty list: every output exists and is well-formed)."""
     import json
-    from pathlib import Path
     import numpy as np
     import pandas as pd
     import xarray as xr

@@ -153,4 +153,3 @@ def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, n_wheels, n_bou
                     w += W_values[p] * f[W_indices[p]]
                 batch_sum[b, g] += w
                 sum_sq[g] += w * w
-    return 0.0
