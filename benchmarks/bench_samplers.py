@@ -15,7 +15,7 @@ import numpy as np
 
 from hexresponse.case import Case
 from hexresponse.samplers import run_chain
-from hexresponse.statistics import summarise
+from hexresponse.statistics import response_and_error, summarise
 
 
 def observables(case: Case) -> dict[str, int]:
@@ -49,11 +49,11 @@ def measure(case: Case, sampler: str, sweeps: int, chains: int, workers: int):
     rows = []
     for name, g in observables(case).items():
         s = summaries[0]
-        G = s.mean[g] if case.p2 == 0 else (s.mean[g] - summaries[1].mean[g])
-        err = s.err[g] if case.p2 == 0 else np.hypot(s.err[g], summaries[1].err[g])
-        rows.append(dict(observable=name, G=G / case.F, err=err / case.F, tau=s.tau[g],
+        W0, W0_err = (summaries[1].mean[g], summaries[1].err[g]) if case.p2 > 0 else (0.0, 0.0)
+        G, err = response_and_error(s.mean[g], s.err[g], W0, W0_err, case.F)
+        rows.append(dict(observable=name, G=G, err=err, tau=s.tau[g],
                          within=s.err_within[g] / case.F, between=s.err_between[g] / case.F,
-                         fom=1.0 / ((err / case.F) ** 2 * cpu)))
+                         fom=1.0 / (err ** 2 * cpu)))
     return dict(us_per_sweep=1e6 * cpu / sweeps_done, acceptance=float(np.mean(acc)), cpu=cpu, rows=rows)
 
 

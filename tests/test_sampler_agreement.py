@@ -11,7 +11,7 @@ import pytest
 
 from hexresponse.case import Case
 from hexresponse.samplers import run_chain
-from hexresponse.statistics import summarise
+from hexresponse.statistics import response_and_error, summarise
 
 CHAINS = 16
 SWEEPS = {"metropolis": 100_000, "hitandrun": 20_000}
@@ -30,8 +30,7 @@ def response(case, sampler):
             out.append(summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                                  results[0].batch_size))
     loaded, unloaded = out
-    G = (loaded.mean - unloaded.mean) / case.F
-    err = np.hypot(loaded.err, unloaded.err) / case.F
+    G, err = response_and_error(loaded.mean, loaded.err, unloaded.mean, unloaded.err, case.F)
     return G, err, loaded.informative
 
 

@@ -9,7 +9,7 @@ from .case import Case, CaseError
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .io import write_atomic
-from .samplers import SAMPLERS, SamplerError, default_sampler
+from .samplers import SAMPLERS, SamplerError, default_sampler, sampling_problems
 
 USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact)
 
@@ -60,17 +60,8 @@ def _case(args, allow_zero_overload=False) -> Case:
 
 
 def _check_sampling(args, case: Case) -> None:
-    problems = []
-    if args.sweeps < 1:
-        problems.append(f"--sweeps must be >= 1, got {args.sweeps}")
-    if args.batches < 32:
-        problems.append(f"--batches must be >= 32, got {args.batches}")
-    elif args.sweeps < args.batches:
-        problems.append(f"--sweeps ({args.sweeps}) must be at least --batches ({args.batches})")
-    if args.burn_in is not None and args.burn_in < 0:
-        problems.append(f"--burn-in must be >= 0, got {args.burn_in}")
-    if getattr(args, "chains", 2) < 1:
-        problems.append(f"--chains must be >= 1, got {args.chains}")
+    burn_in = args.burn_in if args.burn_in is not None else 0
+    problems = sampling_problems(args.sweeps, args.batches, burn_in, getattr(args, "chains", 1))
     if problems:
         raise CaseError(f"{case.describe()}: " + "; ".join(problems))
 

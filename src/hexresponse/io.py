@@ -13,6 +13,7 @@ import xarray as xr
 
 from . import __version__
 from .case import Case
+from .statistics import response_and_error
 
 PROVENANCE_PACKAGES = ("numpy", "numba", "scipy", "xarray", "netCDF4", "pandas", "matplotlib", "snakemake")
 
@@ -48,8 +49,7 @@ def response_dataset(case: Case, W, W_err, W0, W0_err, attrs: dict, extra_vars: 
     """Per-grain arrays -> dataset on the (i, j) grid; NaN where no grain exists."""
     pk = case.packing
     grid = pk.to_grid
-    G = (np.asarray(W) - np.asarray(W0)) / case.F
-    G_err = np.hypot(W_err, W0_err) / case.F
+    G, G_err = response_and_error(W, W_err, W0, W0_err, case.F)
     dims = ("i", "j")
     data = {
         "G": (dims, grid(G), {"long_name": "response G(i,j) = (<W>_F - <W>_0)/F"}),

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from .case import Case, CaseError
 from .feasibility import InfeasibleCase, check_feasible
-from .samplers import SAMPLERS, default_sampler
+from .samplers import SAMPLERS, default_sampler, sampling_problems
 
 SAMPLING_KEYS = ("sampler", "chains", "sweeps", "burn_in", "batches", "seed")
 
@@ -43,12 +43,9 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
         value = merged.get(key)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{label}: sampling setting {key} must be an integer, got {value!r}")
-    if merged["chains"] < 2:
-        raise ConfigError(f"{label}: chains must be >= 2 (error bars need independent chains)")
-    if merged["batches"] < 32 or merged["sweeps"] < merged["batches"]:
-        raise ConfigError(f"{label}: need sweeps >= batches >= 32, got sweeps={merged['sweeps']}, batches={merged['batches']}")
-    if merged["burn_in"] < 0:
-        raise ConfigError(f"{label}: burn_in must be >= 0")
+    problems = sampling_problems(merged["sweeps"], merged["batches"], merged["burn_in"], merged["chains"], min_chains=2)
+    if problems:
+        raise ConfigError(f"{label}: " + "; ".join(problems))
     return merged
 
 

@@ -121,3 +121,8 @@ def converged(summary: ChainSummary) -> tuple[bool, float, float]:
     ess_min = float(np.nanmin(summary.ess_batches[inf])) if np.isfinite(summary.ess_batches[inf]).any() else float("nan")
     ok = bool(np.isfinite(rhat_max) and rhat_max <= RHAT_LIMIT and np.isfinite(ess_min) and ess_min >= ESS_LIMIT)
     return ok, rhat_max, ess_min
+
+
+def response_and_error(W, W_err, W0, W0_err, F: float):
+    """G = (W - W0)/F with its standard error (loaded and unloaded chains are independent)."""
+    return (np.asarray(W) - np.asarray(W0)) / F, np.hypot(W_err, W0_err) / F

@@ -69,6 +69,28 @@ class Progress:
               file=sys.stderr, flush=True)
 
 
+def sampling_problems(sweeps: int, batches: int, burn_in: int, chains: int, min_chains: int = 1) -> list[str]:
+    """What is wrong with these sampling settings (empty if nothing); one check for CLI and config."""
+    problems = []
+    if batches < 32:
+        problems.append(f"batches must be >= 32, got {batches}")
+    if sweeps < max(batches, 1):
+        problems.append(f"sweeps ({sweeps}) must be at least batches ({batches})")
+    if burn_in < 0:
+        problems.append(f"burn_in must be >= 0, got {burn_in}")
+    if chains < min_chains:
+        problems.append(f"chains must be >= {min_chains}, got {chains}"
+                        + (" (error bars need independent chains)" if min_chains > 1 else ""))
+    return problems
+
+
+def _accumulate_frozen(W, n_sweeps, batch_size, batch_sum, sum_sq) -> None:
+    """A state with no move left (a polytope of dimension 0) still counts its sweeps."""
+    if batch_size:
+        batch_sum += n_sweeps * W
+        sum_sq += n_sweeps * W ** 2
+
+
 def _numba_seed(case: Case, seed: int, chain: int) -> int:
     return int(case.seed_sequence(seed, chain).generate_state(1, np.uint32)[0])
 
@@ -98,9 +120,7 @@ class _MetropolisChain:
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.movable.size == 0:
-            if batch_size:
-                batch_sum += n_sweeps * self.W
-                sum_sq += n_sweeps * self.W ** 2
+            _accumulate_frozen(self.W, n_sweeps, batch_size, batch_sum, sum_sq)
             return
         drift = metropolis.run_sweeps(n_sweeps, batch_size, self.q, self.W, self.lateral, self.movable,
                                       self.is_movable, *self.args, batch_sum, sum_sq, self.counts,
@@ -136,10 +156,7 @@ class _HitAndRunChain:
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         d = self.directions
         if d.n_wheels + d.n_boundary == 0:
-            if batch_size:
-                W = self.W_map @ self.f
-                batch_sum += n_sweeps * W
-                sum_sq += n_sweeps * W ** 2
+            _accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
             return
         hitandrun.run_sweeps(n_sweeps, batch_size, self.f, d.indptr, d.indices, d.values, d.n_wheels,
                              d.n_boundary, self.W_map.indptr.astype(np.int64),
