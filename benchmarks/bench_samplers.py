@@ -29,21 +29,29 @@ def observables(case: Case) -> dict[str, int]:
     return {f"lattice i={i}": pk.grain_index(i, pk.edge_columns(i)[0]) for i in (5, 10) if i <= case.N}
 
 
+# name: (sampler, options). hitandrun-local is issue 3's hit-and-run (wheels and every
+# dense boundary mode each sweep, no V modes): the V modes' gain is measured against it.
+VARIANTS = {"metropolis": ("metropolis", {}),
+            "hitandrun-local": ("hitandrun", {"with_v_modes": False}),
+            "hitandrun": ("hitandrun", {})}
+
+
 def _chain(args):
-    case, sampler, sweeps, chain = args
-    r = run_chain(case, sampler, sweeps, sweeps // 10, 128, 2026, chain)
-    return r
+    case, variant, sweeps, chain = args
+    sampler, options = VARIANTS[variant]
+    return run_chain(case, sampler, sweeps, sweeps // 10, 128, 2026, chain, options=options)
 
 
 def measure(case: Case, sampler: str, sweeps: int, chains: int, workers: int):
     targets = [case] + ([case.unloaded()] if case.p2 > 0 else [])
-    summaries, cpu, sweeps_done, acc = [], 0.0, 0, []
+    summaries, cpu, sweeps_done, acc, setup = [], 0.0, 0, [], []
     with ProcessPoolExecutor(workers) as pool:
         for target in targets:
             results = list(pool.map(_chain, [(target, sampler, sweeps, c) for c in range(chains)]))
             summaries.append(summarise(np.stack([r.batch_means for r in results]),
                                        np.stack([r.W_var for r in results]), results[0].batch_size))
             cpu += sum(r.cpu_seconds for r in results)
+            setup.append(np.mean([r.extra["setup_cpu_seconds"] for r in results]))
             sweeps_done += sum(r.sweeps + r.burn_in for r in results)
             acc.append(np.mean([r.acceptance for r in results]))
     rows = []
@@ -54,7 +62,8 @@ def measure(case: Case, sampler: str, sweeps: int, chains: int, workers: int):
         rows.append(dict(observable=name, G=G, err=err, tau=s.tau[g],
                          within=s.err_within[g] / case.F, between=s.err_between[g] / case.F,
                          fom=1.0 / (err ** 2 * cpu)))
-    return dict(us_per_sweep=1e6 * cpu / sweeps_done, acceptance=float(np.mean(acc)), cpu=cpu, rows=rows)
+    return dict(us_per_sweep=1e6 * cpu / sweeps_done, acceptance=float(np.mean(acc)), cpu=cpu, rows=rows,
+                setup=float(np.max(setup)))
 
 
 CASES = {
@@ -62,33 +71,37 @@ CASES = {
     "b": [Case.build(20, 1.0, 1.0, 10.0)],
     "c": [Case.build(20, 1.0, 1.0, 10.0, right_wall="piston")],
 }
-# sweeps per chain (full, quick), chosen so each chain spans many tau
-SWEEPS = {("a", "metropolis"): (20000, 2000), ("a", "hitandrun"): (20000, 2000),
-          ("b", "metropolis"): (400000, 20000), ("b", "hitandrun"): (40000, 2000),
-          ("c", "hitandrun"): (40000, 2000)}
+# sweeps per chain (full, quick), chosen so each chain spans many tau; None: not run
+SWEEPS = {("a", "metropolis"): (20000, 1000), ("a", "hitandrun-local"): (20000, None), ("a", "hitandrun"): (20000, 1000),
+          ("b", "metropolis"): (400000, 10000), ("b", "hitandrun-local"): (40000, None), ("b", "hitandrun"): (20000, 1000),
+          ("c", "hitandrun-local"): (40000, None), ("c", "hitandrun"): (20000, 1000)}
+QUICK_MAX_N = 20
 
 
 def main(argv=None):
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--quick", action="store_true", help="short chains (under 3 minutes)")
+    p.add_argument("--quick", action="store_true", help=f"short chains, N <= {QUICK_MAX_N} (under 3 minutes)")
     p.add_argument("--cases", default="a,b,c")
     p.add_argument("--chains", type=int, default=4)
     p.add_argument("--workers", type=int, default=2)
-    p.add_argument("--samplers", default="metropolis,hitandrun")
+    p.add_argument("--samplers", default=",".join(VARIANTS))
     p.add_argument("--max-N", type=int, default=40)
     args = p.parse_args(argv)
-    header = f"{'case':<34} {'sampler':<11} {'us/sweep':>9} {'accept':>6} {'observable':<13} {'G':>8} {'err':>8} {'tau':>8} {'between/within':>14} {'FOM':>9} {'xMetro':>7}"
+    header = (f"{'case':<34} {'sampler':<15} {'setup s':>7} {'us/sweep':>9} {'accept':>6} {'observable':<13} {'G':>8} "
+              f"{'err':>8} {'tau':>8} {'between/within':>14} {'FOM':>9} {'xMetro':>7}")
     print(header)
     print("-" * len(header))
     for key in args.cases.split(","):
         for case in CASES[key]:
-            if case.N > args.max_N:
+            if case.N > (min(args.max_N, QUICK_MAX_N) if args.quick else args.max_N):
                 continue
             reference = {}
             for sampler in args.samplers.split(","):
                 if (key, sampler) not in SWEEPS:
                     continue
                 sweeps = SWEEPS[(key, sampler)][1 if args.quick else 0]
+                if sweeps is None:
+                    continue
                 if key == "a" and not args.quick:
                     sweeps = int(sweeps * (10 / case.N))  # bigger packings, fewer sweeps
                 m = measure(case, sampler, max(sweeps, 128), args.chains, args.workers)
@@ -97,7 +110,7 @@ def main(argv=None):
                         reference[row["observable"]] = row["fom"]
                     ratio = row["fom"] / reference[row["observable"]] if row["observable"] in reference else float("nan")
                     label = f"({key}) N={case.N} P={case.P} p2={case.p2:g} F={case.F:g} {case.right_wall}"
-                    print(f"{label:<34} {sampler:<11} {m['us_per_sweep']:9.1f} {m['acceptance']:6.3f} {row['observable']:<13} "
+                    print(f"{label:<34} {sampler:<15} {m['setup']:7.1f} {m['us_per_sweep']:9.1f} {m['acceptance']:6.3f} {row['observable']:<13} "
                           f"{row['G']:8.4f} {row['err']:8.4f} {row['tau']:8.1f} {row['between'] / row['within']:14.2f} "
                           f"{row['fom']:9.3g} {ratio:7.1f}", flush=True)
     return 0

@@ -68,3 +68,21 @@ def test_balance_is_kept_over_a_long_chain():
         W = r.batch_means.mean(axis=0)
         rows = np.add.reduceat(W, case.packing.row_start[:-1])
         assert np.allclose(rows, case.P * case.p2 + case.F, rtol=1e-10)
+
+
+@pytest.mark.parametrize("wall,N,p2,F", [("rigid", 3, 0.0, 1.0), ("rigid", 6, 1.0, 5.0), ("piston", 6, 1.0, 5.0)])
+def test_v_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N, p2, F):
+    from hexresponse.feasibility import analyse
+    from hexresponse.samplers import hitandrun
+    case = Case.build(N, 1.0, p2, F, right_wall=wall)
+    hull = analyse(case.system)
+    pos = np.flatnonzero(hull.positive)
+    A = case.system.A[:, pos].toarray()
+    v = hitandrun.v_modes(case.system, hull.positive).toarray()
+    wheels = hitandrun.wheel_vectors(case.system)[:, pos].toarray()
+    wheels = wheels[np.abs(hitandrun.wheel_vectors(case.system)[:, np.flatnonzero(~hull.positive)]).sum(axis=1).A1 == 0]
+    assert v.shape[0] > 0
+    assert np.abs(A @ v.T).max() < 1e-9
+    assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
+    null_dim = A.shape[1] - np.linalg.matrix_rank(A)
+    assert np.linalg.matrix_rank(np.vstack([wheels, v])) == null_dim

@@ -16,6 +16,7 @@ from . import hitandrun, metropolis
 SAMPLERS = ("metropolis", "hitandrun")
 BALANCE_TOLERANCE = 1e-9
 CHUNK_WORK = 2e6   # grain updates per kernel call
+BOUNDARY_FRACTION = 8  # with V modes, a sweep moves along 1/8 of the dense boundary modes
 
 
 class SamplerError(ValueError):
@@ -137,10 +138,15 @@ class _MetropolisChain:
 
 
 class _HitAndRunChain:
-    def __init__(self, case: Case, hull):
+    def __init__(self, case: Case, hull, with_v_modes: bool = True, boundary_moves: int | None = None):
         system = case.system
         self.pos = np.flatnonzero(hull.positive)
-        self.directions = hitandrun.direction_set(hull)
+        self.directions = hitandrun.direction_set(hull, with_v_modes)
+        d = self.directions
+        if boundary_moves is None:  # dense and costly; V modes do the global mixing (docs/performance.md)
+            boundary_moves = -(-d.n_boundary // BOUNDARY_FRACTION) if d.n_v else d.n_boundary
+        self.boundary_moves = boundary_moves
+        self.group_start, self.group_moves = d.groups(self.boundary_moves)
         self.f = hull.interior[self.pos].copy()
         self.n_vars = system.n_vars
         self.A = system.A[:, self.pos].tocsr()
@@ -151,15 +157,17 @@ class _HitAndRunChain:
         self.scale = max(case.p1, case.p2, case.F)
         self.counts = np.zeros(2, np.int64)
         self.max_drift = 0.0
-        self.work_per_sweep = len(self.directions.values) + self.W_map.nnz
+        nnz = np.diff(d.indptr)
+        self.work_per_sweep = int(self.group_moves @ [nnz[a:b].mean() if b > a else 0.0
+                                                      for a, b in zip(self.group_start, self.group_start[1:])]) + self.W_map.nnz
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         d = self.directions
-        if d.n_wheels + d.n_boundary == 0:
+        if d.n_wheels + d.n_v + d.n_boundary == 0:
             _accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
             return
-        hitandrun.run_sweeps(n_sweeps, batch_size, self.f, d.indptr, d.indices, d.values, d.n_wheels,
-                             d.n_boundary, self.W_map.indptr.astype(np.int64),
+        hitandrun.run_sweeps(n_sweeps, batch_size, self.f, d.indptr, d.indices, d.values, self.group_start,
+                             self.group_moves, self.W_map.indptr.astype(np.int64),
                              self.W_map.indices.astype(np.int64), self.W_map.data, batch_sum, sum_sq,
                              self.counts)
         residual = self.A @ self.f - self.b
@@ -180,18 +188,25 @@ class _HitAndRunChain:
 
     @property
     def extra(self):
-        return {"n_wheels": self.directions.n_wheels, "n_boundary_modes": self.directions.n_boundary}
+        d = self.directions
+        return {"n_wheels": d.n_wheels, "n_v_modes": d.n_v, "n_boundary_modes": d.n_boundary,
+                "boundary_moves_per_sweep": self.boundary_moves}
 
 
 def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int,
-              chain: int, quiet: bool = True, label: str | None = None) -> ChainResult:
-    """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means."""
+              chain: int, quiet: bool = True, label: str | None = None, options: dict | None = None) -> ChainResult:
+    """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means.
+
+    `options` go to the hit-and-run engine (with_v_modes, boundary_moves): the benchmark
+    uses them to measure each ingredient's gain."""
     if sampler not in SAMPLERS:
         raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")
     if n_batches < 1 or sweeps < n_batches:
         raise SamplerError(f"{case.describe()}: need sweeps >= batches >= 1, got sweeps={sweeps}, batches={n_batches}")
+    setup0 = time.process_time()
     hull = analyse(case.system)
-    engine = _MetropolisChain(case, hull) if sampler == "metropolis" else _HitAndRunChain(case, hull)
+    engine = _MetropolisChain(case, hull) if sampler == "metropolis" else _HitAndRunChain(case, hull, **(options or {}))
+    setup_seconds = time.process_time() - setup0
     metropolis.seed_generator(_numba_seed(case, seed, chain))  # numba's generator, apart from numpy's
     batch_size = sweeps // n_batches
     n_grains = case.packing.n_grains
@@ -223,4 +238,5 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     W_var = np.clip(sum_sq / total - mean ** 2, 0.0, None)
     accepted, rejected, lateral = engine.tally()
     return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
-                       wall, cpu, engine.max_drift, engine.state(), getattr(engine, "extra", {}))
+                       wall, cpu, engine.max_drift, engine.state(),
+                       {"setup_cpu_seconds": setup_seconds, **getattr(engine, "extra", {})})

@@ -4,12 +4,16 @@ Directions are self-stress states (A v = 0, zero on forces that vanish in every
 state):
 - wheels: around every grain with six grain neighbours, +1 on the six spokes and
   -1 on the six rim contacts (each grain of the rim is then balanced);
+- V modes: from every grain, +1 on the straight line of contacts down-left to the
+  floor and (about) -1 on the line down-right, closed by the row laterals, walls and
+  floor they reach. They move load between the two lattice directions in one step,
+  the slow mode of local moves (docs/performance.md);
 - boundary modes: an orthonormal basis of what the wheels leave out of the null
   space (top row, walls, floor), computed once by dense linear algebra.
 A move picks a direction v, computes the exact chord {t : f + t v >= 0} from the
 non-zeros of v, and draws t uniformly on it. Each move leaves the uniform measure
-invariant and the directions span the affine hull, so the chain is exact for any
-right wall, pressure and overload.
+invariant and wheels plus boundary modes span the affine hull, so the chain is exact
+for any right wall, pressure and overload; V modes only speed it up.
 """
 from __future__ import annotations
 
@@ -45,6 +49,69 @@ def wheel_vectors(system: ForceSystem) -> sp.csr_matrix:
     return sp.csr_matrix((vals, (rows, cols)), shape=(n, system.n_vars))
 
 
+def _line(pk, g: int, slot: int) -> tuple[list[int], int]:
+    """Contacts on the straight line from grain g through slot `slot`, and the grain it ends on."""
+    contacts, grain = [], g
+    while pk.contact_of_slot[grain, slot] >= 0:
+        contacts.append(int(pk.contact_of_slot[grain, slot]))
+        grain = int(pk.neighbours[grain, slot])
+    return contacts, grain
+
+
+def _row(system: ForceSystem, layer: int) -> list[int]:
+    """The lateral contacts of a layer and its right-wall reaction, if any."""
+    pk = system.packing
+    start = pk.row_start[layer]
+    row = [int(pk.contact_of_slot[start + j, 3]) for j in range(pk.row_length(layer) - 1)]
+    return row + ([system.wall_var(layer)] if system.n_wall else [])
+
+
+def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
+    """(n_modes, n_positive) unit self-stresses, one per grain where one exists.
+
+    The support is the two lines down from grain g (and from its right neighbour, where
+    a single V cannot close: the piston wall takes no extra force), the rows they start
+    and end on, the bottom row and the floor. The mode is the least-squares solution
+    with +1 on g's first down-left contact; kept only if it balances every grain.
+    """
+    pk = system.packing
+    A = system.A.tocsc()
+    floor = list(range(system.n_contacts + system.n_wall, system.n_vars))
+    reduced = np.cumsum(positive) - 1
+    cols, vals = [], []
+    for g in range(pk.n_grains):
+        lead, _ = _line(pk, g, 4)
+        if not lead or not positive[lead[0]]:
+            continue
+        right = int(pk.neighbours[g, 3])
+        for apexes in [[g]] + ([[g, right]] if right >= 0 else []):
+            support = set(floor) | set(_row(system, pk.N))
+            for apex in apexes:
+                support.update(_row(system, int(pk.layer_of[apex])))
+                for slot in (4, 5):
+                    line, end = _line(pk, apex, slot)
+                    support.update(line)
+                    support.update(_row(system, int(pk.layer_of[end])))
+            support.discard(lead[0])
+            support = np.array(sorted(v for v in support if positive[v]))
+            sub = A[:, support]
+            rhs = -A[:, lead[0]].toarray().ravel()
+            x = spla.lsqr(sub, rhs, atol=1e-15, btol=1e-15, iter_lim=20 * len(support))[0]
+            if np.abs(sub @ x - rhs).max() > 1e-10:
+                continue
+            mode = np.concatenate([[1.0], x])
+            keep = np.abs(mode) > 1e-12
+            idx = reduced[np.concatenate([[lead[0]], support])][keep]
+            cols.append(idx)
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+            break
+    n_pos = int(positive.sum())
+    if not cols:
+        return sp.csr_matrix((0, n_pos))
+    rows = np.concatenate([np.full(len(c), n) for n, c in enumerate(cols)])
+    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(len(cols), n_pos))
+
+
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 
 
@@ -64,9 +131,13 @@ def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
     M = (A.T @ A + wheels.T @ wheels).tocsc()
     k = min(n - 2, 64)
     while True:
-        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14)
+        # a fixed start vector keeps the basis bit-identical between runs, and a wide Krylov
+        # space keeps ARPACK from missing members of the (highly degenerate) zero cluster
+        start = np.random.default_rng(0).standard_normal(n)
+        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14, v0=start,
+                                     ncv=min(n, 4 * k))
         zero = np.abs(values) < 1e-9
-        if not zero.all() or k == n - 2:
+        if zero.sum() <= k - 8 or k == n - 2:  # a margin of non-zero ones: the cluster is complete
             break
         k = min(n - 2, 2 * k)
     modes = vectors[:, zero]
@@ -82,10 +153,18 @@ class DirectionSet:
     indices: np.ndarray
     values: np.ndarray
     n_wheels: int
+    n_v: int
     n_boundary: int
 
+    def groups(self, boundary_moves: int) -> tuple[np.ndarray, np.ndarray]:
+        """Group bounds and moves per sweep: every wheel and V mode once on average, and
+        `boundary_moves` of the dense boundary modes (the costly ones)."""
+        start = np.cumsum([0, self.n_wheels, self.n_v, self.n_boundary]).astype(np.int64)
+        moves = np.array([self.n_wheels, self.n_v, boundary_moves if self.n_boundary else 0], np.int64)
+        return start, moves
 
-def direction_set(hull: Hull) -> DirectionSet:
+
+def direction_set(hull: Hull, with_v_modes: bool = True) -> DirectionSet:
     system = hull.system
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
@@ -97,10 +176,15 @@ def direction_set(hull: Hull) -> DirectionSet:
         assert residual < 1e-12, f"wheel is not a self-stress: {residual}"
     boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
-    all_dirs = sp.vstack([wheels, sp.csr_matrix(boundary.T)]).tocsr()
+    v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
+    if v.shape[0]:
+        residual = abs(A_sparse @ v.T).max()
+        assert residual < 1e-9, f"V mode is not a self-stress: {residual}"
+    all_dirs = sp.vstack([wheels, v, sp.csr_matrix(boundary.T)]).tocsr()
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
-                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(boundary.shape[1]))
+                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(v.shape[0]),
+                        int(boundary.shape[1]))
 
 
 @numba.njit(cache=True)
@@ -130,21 +214,21 @@ def _chord_move(d, f, indptr, indices, values):
 
 
 @numba.njit(cache=True)
-def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, n_wheels, n_boundary,
+def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, group_start, group_moves,
                W_indptr, W_indices, W_values, batch_sum, sum_sq, counts):
-    """n_sweeps sweeps of n_wheels wheel moves and n_boundary boundary moves each."""
+    """n_sweeps sweeps; a sweep makes group_moves[k] moves along random directions of
+    group k, directions group_start[k] <= d < group_start[k + 1]."""
     n_grains = W_indptr.shape[0] - 1
     for sweep in range(n_sweeps):
-        for _ in range(n_wheels):
-            if _chord_move(np.random.randint(n_wheels), f, indptr, indices, values) > 0.0:
-                counts[0] += 1
-            else:
-                counts[1] += 1
-        for _ in range(n_boundary):
-            if _chord_move(n_wheels + np.random.randint(n_boundary), f, indptr, indices, values) > 0.0:
-                counts[0] += 1
-            else:
-                counts[1] += 1
+        for k in range(group_moves.shape[0]):
+            size = group_start[k + 1] - group_start[k]
+            if size == 0:
+                continue
+            for _ in range(group_moves[k]):
+                if _chord_move(group_start[k] + np.random.randint(size), f, indptr, indices, values) > 0.0:
+                    counts[0] += 1
+                else:
+                    counts[1] += 1
         if batch_size > 0:
             b = sweep // batch_size
             for g in range(n_grains):
