@@ -6,9 +6,16 @@ sampling:
   sampler: auto
   chains: 2
   sweeps: 640
-  burn_in: 200
+  burn_in: 256
   batches: 32
   seed: 7
+  target_abs_err: null
+  max_sweeps: 2048
+
+# the error-targeted path, with a loose target and a low cap so CI stays short
+presets:
+  ci: {target_abs_err: 0.05}
+preset: ci
 
 cases:
   - {N: 8, p1: 2, p2: 0, F: 1}

@@ -1,14 +1,27 @@
 # The paper grid. Add a case by adding a line under `cases`; any sampling setting
-# may be overridden per case. Errors: see docs/statistics.md.
+# may be overridden per case. Errors and targets: docs/statistics.md.
+#
+# Chain lengths come from an error target: each chain first runs a pilot of burn_in
+# sweeps, the pilots plan the sweeps that meet the target (at least `sweeps`, at most
+# `max_sweeps`), and every chain continues for that long. The preset picks the target:
+#   snakemake -j2                          quick: error <= 0.03 on every G
+#   snakemake -j2 --config preset=paper    paper: error <= 0.01 on every G, <= 3% on the collapse values
 results_dir: results
+preset: quick
 
 sampling:
   sampler: auto        # metropolis for p2 = 0 (rigid wall), hitandrun otherwise
   chains: 4
-  sweeps: 20000
-  burn_in: 2000
+  sweeps: 2048         # the shortest production chain
+  burn_in: 4000        # the pilot
   batches: 128
   seed: 2026
+  target_abs_err: null # set by the preset (or here, or per case)
+  max_sweeps: 200000
+
+presets:
+  quick: {target_abs_err: 0.03}
+  paper: {target_abs_err: 0.01, target_rel_err: 0.03, max_sweeps: 400000}
 
 cases:
   # Fig 3: p2 = 0, p1 >= 2F/sqrt3 (unconstrained), several N
@@ -17,15 +30,15 @@ cases:
   - {N: 30, p1: 2, p2: 0, F: 1}
   - {N: 40, p1: 2, p2: 0, F: 1}
   # Fig 4: p1 = p2 = 1, F/p = 5, 10, 15
-  - {N: 20, p1: 1, p2: 1, F: 5, sweeps: 40000, burn_in: 10000}
-  - {N: 20, p1: 1, p2: 1, F: 10, sweeps: 40000, burn_in: 10000}
-  - {N: 20, p1: 1, p2: 1, F: 15, sweeps: 40000, burn_in: 10000}
-  - {N: 30, p1: 1, p2: 1, F: 5, sweeps: 40000, burn_in: 10000}
-  - {N: 30, p1: 1, p2: 1, F: 10, sweeps: 40000, burn_in: 10000}
-  - {N: 30, p1: 1, p2: 1, F: 15, sweeps: 40000, burn_in: 10000}
-  - {N: 40, p1: 1, p2: 1, F: 5, sweeps: 40000, burn_in: 10000}
-  - {N: 40, p1: 1, p2: 1, F: 10, sweeps: 40000, burn_in: 10000}
-  - {N: 40, p1: 1, p2: 1, F: 15, sweeps: 40000, burn_in: 10000}
+  - {N: 20, p1: 1, p2: 1, F: 5}
+  - {N: 20, p1: 1, p2: 1, F: 10}
+  - {N: 20, p1: 1, p2: 1, F: 15}
+  - {N: 30, p1: 1, p2: 1, F: 5}
+  - {N: 30, p1: 1, p2: 1, F: 10}
+  - {N: 30, p1: 1, p2: 1, F: 15}
+  - {N: 40, p1: 1, p2: 1, F: 5}
+  - {N: 40, p1: 1, p2: 1, F: 10}
+  - {N: 40, p1: 1, p2: 1, F: 15}
 
 analysis:
   interior_depths: [0.5, 0.8]         # layers of every N in the grid

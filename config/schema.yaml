@@ -15,7 +15,23 @@ properties:
       burn_in: {type: integer, minimum: 0}
       batches: {type: integer, minimum: 32}
       seed: {type: integer, minimum: 0}
+      target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
+      target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
+      max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
     additionalProperties: false
+  preset: {type: [string, "null"], description: "a key of presets, merged over sampling (snakemake --config preset=paper)"}
+  presets:
+    type: object
+    additionalProperties:
+      type: object
+      properties:
+        target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
+        target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
+        max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
+        sweeps: {type: integer, minimum: 32}
+        burn_in: {type: integer, minimum: 0}
+        chains: {type: integer, minimum: 2}
+      additionalProperties: false
   cases:
     type: array
     minItems: 1
@@ -35,6 +51,9 @@ properties:
         burn_in: {type: integer, minimum: 0}
         batches: {type: integer, minimum: 32}
         seed: {type: integer, minimum: 0}
+        target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
+        target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
+        max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
       additionalProperties: false
   analysis:
     type: object

@@ -30,6 +30,10 @@ def with_case(case: dict, config=CI) -> dict:
     ({"N": 6, "p1": 0, "p2": 1, "F": 1}, "infeasible"),
     ({"N": 6, "p1": 1, "p2": 0, "F": 1, "right_wall": "piston", "sampler": "metropolis"}, "rigid wall only"),
     ({"N": 6, "p1": 1, "p2": 0, "F": 1, "colour": "red"}, "unknown key(s) colour"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_abs_err": -0.1}, "target_abs_err must be a positive number"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_rel_err": "3%"}, "target_rel_err must be a positive number"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "max_sweeps": 10}, "needs max_sweeps"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "burn_in": 8}, "burn_in must be >= 32"),
 ])
 def test_bad_case_is_named_with_its_problem(case, problem):
     with pytest.raises(ConfigError) as err:
@@ -77,3 +81,22 @@ def test_snakemake_schema_rejects_a_wrong_type(tmp_path):
     out = snakemake_dry_run(with_case({"N": 6, "p1": 1, "p2": 0, "F": "heavy"}), tmp_path)
     assert out.returncode != 0
     assert "heavy" in out.stdout + out.stderr and "Traceback" not in out.stdout + out.stderr
+
+
+def test_unknown_preset_is_named():
+    c = copy.deepcopy(CI)
+    c["preset"] = "fast"
+    with pytest.raises(ConfigError, match="preset 'fast' is not defined; the config defines ci"):
+        runs_from_config(c)
+
+
+def test_presets_set_the_targets_and_baselines_budget_for_the_smallest_F():
+    c = copy.deepcopy(PAPER)
+    c["preset"] = "paper"
+    runs = runs_from_config(c, feasibility=False)
+    assert {r.target_abs_err for r in runs} == {0.01} and {r.max_sweeps for r in runs} == {400000}
+    p2_zero = [r for r in runs if r.case.p2 == 0][0].params()
+    assert p2_zero["target_rel_err"] == 0.03 and p2_zero["shares"] == 1
+    pressure = [r for r in runs if r.case.p2 > 0][0].params()
+    assert pressure["target_rel_err"] is None and pressure["shares"] == 2
+    assert {b.F_ref for b in baselines(runs).values()} == {5.0}

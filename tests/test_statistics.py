@@ -40,3 +40,31 @@ def test_summary_error_sees_a_slow_mode_that_batch_means_miss():
     assert s.err[0] > 10 * s.err_within[0]
     ok, rhat_max, _ = converged(s)
     assert not ok and rhat_max > 1.5
+
+
+def test_plan_sweeps_scales_the_pilot_error_to_the_target():
+    """Independent W: the merged error of C chains of n sweeps is sigma/sqrt(C n), so a
+    target of half the pilot's error needs four times the pilot's (used) sweeps. The plan
+    takes the worst grain of max(within, between), so it may ask for a little more."""
+    from hexresponse.case import Case
+    from hexresponse.response import PLAN_SAFETY, PrecisionTarget, plan_sweeps
+    import xarray as xr
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pk = case.packing
+    rng = np.random.default_rng(1)
+    C, B, size = 48, 64, 20
+    pilots = []
+    for _ in range(C):
+        W = rng.normal(1.0, 0.2, (B * size, pk.n_grains))
+        batch = W.reshape(B, size, -1).mean(axis=1)
+        pilots.append(xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
+                                  "W_var": (("i", "j"), pk.to_grid(W.var(axis=0)))}, attrs={"batch_size": size}))
+    n_used = B // 2 * size
+    pilot_err = 0.2 / np.sqrt(C * n_used)
+    plan = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 2), 1.0, 1, 32, 10 ** 6, 32)
+    assert 0.8 <= plan["required_sweeps"] / (4 * n_used * PLAN_SAFETY) <= 2.0
+    assert plan["sweeps"] % 32 == 0 and not plan["cap_hit"]
+    capped = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 100), 1.0, 1, 32, 4096, 32)
+    assert capped["sweeps"] == 4096 and capped["cap_hit"]
+    none = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 640, 4096, 32)
+    assert none["sweeps"] == 640 and not none["cap_hit"]

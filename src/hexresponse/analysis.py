@@ -136,3 +136,20 @@ def collapse_table(result: dict) -> list[dict]:
         rows.append({"quantity": "edge h(z)", "value": v["h"], "error": v["h_err"], "chi2_dof": lin["chi2_dof"], "z": z})
         rows.append({"quantity": "edge c(z)", "value": v["c"], "error": v["c_err"], "chi2_dof": lin["chi2_dof"], "z": z})
     return rows
+
+
+def collapse_grains(packing, interior_depths, edge_depths) -> np.ndarray:
+    """Mask of the grains whose G enters the collapse: the interior (|x| < z/2) of every
+    interior depth that is a layer, and the right edge at the layers around each edge depth."""
+    N = packing.N
+    mask = np.zeros(packing.n_grains, dtype=bool)
+    layer, x = packing.layer_of, packing.x_reduced
+    for z in interior_depths:
+        if abs(z * N - round(z * N)) < 1e-9:
+            i = int(round(z * N))
+            mask |= (layer == i) & (np.abs(x) < i / N / 2 - 1e-9)
+    for z in edge_depths:
+        for i in {int(np.floor(z * N)), int(np.ceil(z * N))}:
+            if 1 <= i <= N:
+                mask[packing.grain_index(i, packing.edge_columns(i)[1])] = True
+    return mask

@@ -79,8 +79,9 @@ class Case:
     def as_dict(self) -> dict:
         return asdict(self)
 
-    def seed_sequence(self, seed: int, chain: int) -> np.random.SeedSequence:
-        """Seeds derive from the user seed, the grid point and the chain index."""
+    def seed_sequence(self, seed: int, chain: int, stage: int = 0) -> np.random.SeedSequence:
+        """Seeds derive from the user seed, the grid point, the chain index and the stage
+        (0: pilot or fixed-length chain, 1: its error-targeted continuation)."""
         entropy = [int(seed), self.N, self.P, *(int(round(v * 1_000_000)) for v in (self.p1, self.p2, self.F)),
                    RIGHT_WALLS.index(self.right_wall)]
-        return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),))
+        return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),) + ((int(stage),) if stage else ()))

@@ -2,14 +2,18 @@
 from __future__ import annotations
 
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
+
+import numpy as np
 
 from .case import Case, CaseError
 from .feasibility import InfeasibleCase, check_feasible
 from .samplers import SAMPLERS, default_sampler, sampling_problems
 
 SAMPLING_KEYS = ("sampler", "chains", "sweeps", "burn_in", "batches", "seed")
+TARGET_KEYS = ("target_abs_err", "target_rel_err", "max_sweeps")  # optional: error-targeted chain lengths
+PILOT_BATCHES = 32
 
 
 class ConfigError(ValueError):
@@ -27,23 +31,45 @@ class Run:
     burn_in: int
     batches: int
     seed: int
+    target_abs_err: float | None = None
+    target_rel_err: float | None = None   # on the collapse grains of p2 = 0 cases
+    max_sweeps: int | None = None
+    F_ref: float | None = None            # G's F for the error budget (a baseline: the smallest sharing F)
+    collapse_depths: tuple = ((), ())      # (interior, edge) depths, for the relative target
 
     @property
     def name(self) -> str:
         return self.case.name
 
     def params(self) -> dict:
-        return {**self.case.as_dict(), "sampler": self.sampler, "chains": self.chains, "sweeps": self.sweeps,
-                "burn_in": self.burn_in, "batches": self.batches, "seed": self.seed}
+        p = {**self.case.as_dict(), "sampler": self.sampler, "chains": self.chains, "sweeps": self.sweeps,
+             "burn_in": self.burn_in, "batches": self.batches, "seed": self.seed}
+        if self.target_abs_err is not None or self.target_rel_err is not None:
+            relative = self.target_rel_err is not None and self.case.p2 == 0
+            p.update(target_abs_err=self.target_abs_err, target_rel_err=self.target_rel_err if relative else None,
+                     max_sweeps=self.max_sweeps, F_ref=self.F_ref if self.F_ref is not None else self.case.F,
+                     shares=2 if self.case.p2 > 0 else 1,
+                     collapse_depths=[list(d) for d in self.collapse_depths] if relative else None)
+        return p
 
 
 def _settings(entry: dict, defaults: dict, label: str) -> dict:
-    merged = {**defaults, **{k: entry[k] for k in SAMPLING_KEYS if k in entry}}
+    merged = {**defaults, **{k: entry[k] for k in SAMPLING_KEYS + TARGET_KEYS if k in entry}}
     for key in ("chains", "sweeps", "burn_in", "batches", "seed"):
         value = merged.get(key)
         if isinstance(value, bool) or not isinstance(value, int):
             raise ConfigError(f"{label}: sampling setting {key} must be an integer, got {value!r}")
     problems = sampling_problems(merged["sweeps"], merged["batches"], merged["burn_in"], merged["chains"], min_chains=2)
+    if merged["burn_in"] < PILOT_BATCHES:
+        problems.append(f"burn_in must be >= {PILOT_BATCHES} (it is the pilot run that plans the chains), got {merged['burn_in']}")
+    for key in ("target_abs_err", "target_rel_err"):
+        value = merged.get(key)
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0):
+            problems.append(f"{key} must be a positive number or null, got {value!r}")
+    if merged.get("target_abs_err") is not None or merged.get("target_rel_err") is not None:
+        cap = merged.get("max_sweeps")
+        if isinstance(cap, bool) or not isinstance(cap, int) or cap < merged["sweeps"]:
+            problems.append(f"an error target needs max_sweeps, an integer >= sweeps ({merged['sweeps']}), got {cap!r}")
     if problems:
         raise ConfigError(f"{label}: " + "; ".join(problems))
     return merged
@@ -55,6 +81,14 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     missing = [k for k in SAMPLING_KEYS if k not in defaults]
     if missing:
         raise ConfigError(f"config 'sampling' lacks {', '.join(missing)}")
+    preset = config.get("preset")
+    if preset is not None:
+        presets = config.get("presets") or {}
+        if preset not in presets:
+            raise ConfigError(f"preset {preset!r} is not defined; the config defines {', '.join(presets) or 'none'}")
+        defaults.update(presets[preset])
+    analysis = config.get("analysis") or {}
+    depths = (tuple(analysis.get("interior_depths", ())), tuple(analysis.get("edge_depths", ())))
     runs, seen = [], set()
     for n, entry in enumerate(config.get("cases") or []):
         label = f"config case #{n + 1} {entry!r}"
@@ -63,7 +97,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         absent = [k for k in ("N", "p1", "p2", "F") if k not in entry]
         if absent:
             raise ConfigError(f"{label}: missing key(s) {', '.join(absent)}")
-        unknown = set(entry) - {"N", "P", "p1", "p2", "F", "right_wall", *SAMPLING_KEYS}
+        unknown = set(entry) - {"N", "P", "p1", "p2", "F", "right_wall", *SAMPLING_KEYS, *TARGET_KEYS}
         if unknown:
             raise ConfigError(f"{label}: unknown key(s) {', '.join(sorted(unknown))}")
         try:
@@ -86,7 +120,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         if case.name in seen:
             raise ConfigError(f"config case #{n + 1} ({case.describe()}) is listed twice")
         seen.add(case.name)
-        runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"]))
+        runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
+                        s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths))
     if not runs:
         raise ConfigError("config lists no cases")
     return runs
@@ -100,11 +135,18 @@ def baselines(runs: list[Run]) -> dict[str, Run]:
         if run.case.p2 == 0:
             continue
         base = run.case.unloaded()
-        candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed)
+        candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed,
+                        run.target_abs_err, None, run.max_sweeps, run.case.F)
         old = out.get(base.name)
         if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
             out[base.name] = candidate
-    return out
+    # the smallest F sharing a baseline needs the smallest baseline error
+    smallest_F = {}
+    for run in runs:
+        if run.case.p2 > 0:
+            name = run.case.unloaded().name
+            smallest_F[name] = min(smallest_F.get(name, np.inf), run.case.F)
+    return {name: replace(run, F_ref=smallest_F[name]) for name, run in out.items()}
 
 
 def all_chain_runs(runs: list[Run]) -> dict[str, Run]:
@@ -161,11 +203,61 @@ def _case_from_params(p: dict) -> Case:
     return Case(int(p["N"]), int(p["P"]), float(p["p1"]), float(p["p2"]), float(p["F"]), p["right_wall"])
 
 
-def sample_job(params: dict, chain: int, out: str) -> None:
+def target_of(params: dict, case: Case):
+    """The precision target a job's params describe (inactive without one)."""
+    from .analysis import collapse_grains
+    from .response import PrecisionTarget
+    if params.get("target_abs_err") is None and params.get("target_rel_err") is None:
+        return PrecisionTarget()
+    relative = None
+    if params.get("target_rel_err") is not None:
+        interior, edge = params["collapse_depths"]
+        relative = collapse_grains(case.packing, interior, edge)
+    return PrecisionTarget(params.get("target_abs_err"), params.get("target_rel_err"), relative)
+
+
+def pilot_job(params: dict, chain: int, out: str) -> None:
+    """The pilot: burn_in sweeps from the LP centre; it burns the chain in and plans its length."""
     from .io import write_atomic
     from .response import sample_chain
-    ds = sample_chain(_case_from_params(params), params["sampler"], int(params["sweeps"]), int(params["burn_in"]),
-                      int(params["batches"]), int(params["seed"]), chain, quiet=False)
+    burn_in = int(params["burn_in"])
+    ds = sample_chain(_case_from_params(params), params["sampler"], burn_in, 0, PILOT_BATCHES, int(params["seed"]),
+                      chain, quiet=False)
+    write_atomic(ds, out)
+
+
+def plan_job(params: dict, pilots: list[str], out: str) -> None:
+    """Chain length for every chain of a packing: fixed `sweeps`, or from the error target."""
+    import json
+    import xarray as xr
+    from .response import plan_sweeps
+    case = _case_from_params(params)
+    target = target_of(params, case)
+    if target.active:
+        plan = plan_sweeps(case, [xr.load_dataset(p) for p in pilots], target, float(params["F_ref"]),
+                           int(params["shares"]), int(params["sweeps"]), int(params["max_sweeps"]), int(params["batches"]))
+        print(f"{case.describe()}: error target {params['target_abs_err']} (relative {params['target_rel_err']}) "
+              f"needs {plan['required_sweeps']:.0f} sweeps per chain; running {plan['sweeps']}"
+              + (" (CAPPED by max_sweeps)" if plan["cap_hit"] else ""), file=sys.stderr)
+    else:
+        plan = {"sweeps": int(params["sweeps"]), "required_sweeps": None, "cap_hit": False}
+    _atomic_text(out, json.dumps(plan, indent=2, sort_keys=True))
+
+
+def sample_job(params: dict, chain: int, pilot: str, plan: str, out: str) -> None:
+    """The production chain: continues the pilot's last state for the planned sweeps."""
+    import json
+    import xarray as xr
+    from .io import write_atomic
+    from .response import sample_chain
+    with open(plan) as fh:
+        planned = json.load(fh)
+    start = xr.load_dataset(pilot)["state"].values
+    ds = sample_chain(_case_from_params(params), params["sampler"], int(planned["sweeps"]), 0, int(params["batches"]),
+                      int(params["seed"]), chain, quiet=False, start=start, stage=1,
+                      attrs={"pilot_sweeps": int(params["burn_in"]), "cap_hit": int(planned["cap_hit"]),
+                             "required_sweeps": float(planned["required_sweeps"] or 0.0)})
+    ds.attrs["burn_in"] = int(params["burn_in"])  # the pilot burned this chain in
     write_atomic(ds, out)
 
 
@@ -173,8 +265,9 @@ def merge_job(params: dict, loaded: list[str], unloaded: list[str], out: str) ->
     import xarray as xr
     from .io import write_atomic
     from .response import merge_chains
+    case = _case_from_params(params)
     open_all = lambda paths: [xr.load_dataset(p) for p in paths]  # noqa: E731
-    ds = merge_chains(_case_from_params(params), open_all(loaded), open_all(unloaded) or None, config=params)
+    ds = merge_chains(case, open_all(loaded), open_all(unloaded) or None, config=params, target=target_of(params, case))
     write_atomic(ds, out)
 
 
@@ -248,12 +341,20 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
                          "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
                          "ess_min": float(a["ess_min"]), "sampler": a["sampler"], "chains": int(a["chains"]),
                          "sweeps": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
-                         "max_G_err": float(d.G_err.max())})
+                         "max_G_err": float(d.G_err.max()),
+                         "target_abs_err": float(a.get("target_abs_err", float("nan"))),
+                         "target_rel_err": float(a.get("target_rel_err", float("nan"))),
+                         "target_met": int(a.get("target_met", -1)),
+                         "target_worst_ratio": float(a.get("target_worst_ratio", float("nan"))),
+                         "cap_hit": bool(int(a.get("cap_hit", 0)))})
     table = pd.DataFrame(rows)
     bad = table[~table.converged]
     for _, row in bad.iterrows():
         print(f"WARNING: {row.case} has NOT converged (rhat_max={row.rhat_max:.4f}, ess_min={row.ess_min:.0f})",
               file=sys.stderr)
+    for _, row in table[table.target_met == 0].iterrows():
+        print(f"WARNING: {row.case} MISSED its error target (worst error {row.target_worst_ratio:.2f} x target"
+              + (", sweep cap hit)" if row.cap_hit else ")"), file=sys.stderr)
     _atomic_text(out_csv, table.to_csv(index=False))
 
 

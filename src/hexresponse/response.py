@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import dataclass
 
 import numpy as np
 import xarray as xr
@@ -14,27 +15,87 @@ from .samplers import ChainResult, run_chain
 from .statistics import converged, summarise
 
 
-def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int) -> xr.Dataset:
-    """One chain: batch means of W on the (i, j) grid, and how they were made."""
+def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage: int = 0,
+                  attrs: dict | None = None) -> xr.Dataset:
+    """One chain: batch means of W on the (i, j) grid, its last state, and how they were made."""
     pk = case.packing
-    seq = case.seed_sequence(seed, chain)
+    seq = case.seed_sequence(seed, chain, stage)
     ds = xr.Dataset(
         {"W_batch": (("batch", "i", "j"), pk.to_grid(result.batch_means)),
-         "W_var": (("i", "j"), pk.to_grid(result.W_var))},
+         "W_var": (("i", "j"), pk.to_grid(result.W_var)),
+         "state": ("variable", result.state)},
         coords={"batch": np.arange(result.batch_means.shape[0]), "i": np.arange(pk.N + 1), "j": np.arange(pk.P)},
         attrs={**case.as_dict(), "sampler": result.sampler, "sweeps": result.sweeps, "burn_in": result.burn_in,
                "batch_size": result.batch_size, "seed": int(seed), "chain": int(chain),
                "seed_entropy": json.dumps([int(v) for v in seq.entropy]), "seed_spawn_key": json.dumps(list(seq.spawn_key)),
                "acceptance": result.acceptance, "lateral_rejection": result.lateral_rejected / max(result.accepted + result.rejected, 1),
                "wall_seconds": result.wall_seconds, "cpu_seconds": result.cpu_seconds,
-               "max_drift": result.max_drift, **{k: v for k, v in result.extra.items()}})
+               "max_drift": result.max_drift, "stage": int(stage), **result.extra, **(attrs or {})})
     return ds
 
 
 def sample_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int, chain: int,
-                 quiet: bool = True) -> xr.Dataset:
-    result = run_chain(case, sampler, sweeps, burn_in, n_batches, seed, chain, quiet=quiet)
-    return chain_dataset(case, result, seed, chain)
+                 quiet: bool = True, start: np.ndarray | None = None, stage: int = 0,
+                 attrs: dict | None = None) -> xr.Dataset:
+    result = run_chain(case, sampler, sweeps, burn_in, n_batches, seed, chain, quiet=quiet, start=start, stage=stage)
+    return chain_dataset(case, result, seed, chain, stage, attrs)
+
+
+@dataclass(frozen=True)
+class PrecisionTarget:
+    """Standard error wanted on G: at most `abs_err` on every grain, and at most
+    `rel_err` |G| on the grains of `relative` (the collapse values); None: no target."""
+
+    abs_err: float | None = None
+    rel_err: float | None = None
+    relative: np.ndarray | None = None
+
+    @property
+    def active(self) -> bool:
+        return self.abs_err is not None or self.rel_err is not None
+
+    def G_err_wanted(self, G: np.ndarray) -> np.ndarray:
+        wanted = np.full(G.shape, np.inf if self.abs_err is None else float(self.abs_err))
+        if self.rel_err is not None and self.relative is not None:
+            wanted[self.relative] = np.minimum(wanted[self.relative], self.rel_err * np.abs(G[self.relative]))
+        return wanted
+
+    def check(self, G: np.ndarray, G_err: np.ndarray) -> tuple[bool, float]:
+        """(met, worst ratio of error to wanted error) over grains with an error bar."""
+        wanted = self.G_err_wanted(G)
+        has = np.isfinite(G_err) & (G_err > 0) & np.isfinite(wanted)
+        worst = float(np.max(G_err[has] / wanted[has])) if has.any() else 0.0
+        return worst <= 1.0, worst
+
+
+PLAN_SAFETY = 1.25   # pilot error estimates are noisy: plan a quarter more
+
+
+def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
+                min_sweeps: int, max_sweeps: int, batches: int) -> dict:
+    """Sweeps per chain so that the merged standard error of G meets `target` on every grain.
+
+    G = (W - W0)/F_ref: the error budget F_ref * wanted / sqrt(shares) goes to W (shares = 2
+    when a loaded and an unloaded W share it). From the second half of the pilots (the first
+    is burn-in): err(n) = err_pilot * sqrt(n_pilot / n), err = max(within-chain batch means,
+    spread of chain means), as in the merge. Returns the sweeps (a multiple of batches, within
+    [min_sweeps, max_sweeps]), the sweeps the target needs and whether the cap binds.
+    """
+    pk = case.packing
+    half = [pk.from_grid(ds["W_batch"].values)[ds.sizes["batch"] // 2:] for ds in pilots]
+    batch_size = int(pilots[0].attrs["batch_size"])
+    s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
+    n_pilot = half[0].shape[0] * batch_size
+    need = 0.0
+    if target.active:
+        W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
+        wanted = np.isfinite(W_target) & s.informative
+        if wanted.any():
+            need = float(np.max((s.err[wanted] / W_target[wanted]) ** 2)) * n_pilot * PLAN_SAFETY
+    sweeps = int(min(max(need, min_sweeps), max_sweeps))
+    sweeps = -(-sweeps // batches) * batches
+    return {"sweeps": sweeps, "required_sweeps": need, "cap_hit": bool(need > max_sweeps),
+            "pilot_sweeps_used": int(n_pilot)}
 
 
 def _stack(chains: list[xr.Dataset], case: Case):
@@ -48,7 +109,7 @@ def _stack(chains: list[xr.Dataset], case: Case):
 
 
 def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset] | None = None,
-                 config: dict | None = None, warn=True) -> xr.Dataset:
+                 config: dict | None = None, warn=True, target: PrecisionTarget | None = None) -> xr.Dataset:
     """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
     s = _stack(loaded, case)
     n = case.packing.n_grains
@@ -75,6 +136,17 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
         config=config or {})
     ds = response_dataset(case, s.mean, s.err, W0, W0_err, attrs,
                           extra_vars={"rhat": s.rhat, "ess": s.ess, "tau": s.tau})
+    target = target or PrecisionTarget()
+    G, G_err = case.packing.from_grid(ds.G.values), case.packing.from_grid(ds.G_err.values)
+    met, worst = target.check(G, G_err)
+    ds.attrs.update(target_abs_err=float("nan") if target.abs_err is None else float(target.abs_err),
+                    target_rel_err=float("nan") if target.rel_err is None else float(target.rel_err),
+                    target_met=int(met) if target.active else -1, target_worst_ratio=worst,
+                    cap_hit=int(any(int(d.attrs.get("cap_hit", 0)) for d in loaded + list(unloaded or []))))
+    if warn and target.active and not met:
+        print(f"WARNING: {case.describe()} MISSED its error target: its worst G error is {worst:.2f} times the "
+              f"target (abs {target.abs_err}, rel {target.rel_err})"
+              + ("; the sweep cap max_sweeps was hit" if ds.attrs["cap_hit"] else ""), file=sys.stderr)
     if warn and not (ok and ok0):
         print(f"WARNING: {case.describe()} has NOT converged: rhat_max={rhat_max:.4f} (limit 1.01), "
               f"ess_min={ess_min:.0f} (limit 100); run longer chains", file=sys.stderr)

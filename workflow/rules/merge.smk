@@ -1,3 +1,7 @@
+def pilot_files(packing):
+    return expand(out("chains/{packing}/pilot{chain}.nc"), packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+
+
 def chain_files(packing):
     return expand(out("chains/{packing}/chain{chain}.nc"), packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 

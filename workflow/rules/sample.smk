@@ -1,8 +1,47 @@
-# One job per (packing, chain); unloaded baselines (F = 0) are packings of their own,
-# shared by every F of the same (N, P, p1, p2, wall).
+# One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
+# own, shared by every F of the same (N, P, p1, p2, wall).
+# pilot (burn_in sweeps) -> plan (chain length: fixed, or from the error target) -> chain.
+
+
+rule sample_pilot:
+    output:
+        out("chains/{packing}/pilot{chain}.nc"),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].params(),
+    log:
+        out("logs/sample/{packing}/pilot{chain}.log"),
+    benchmark:
+        out("benchmarks/sample/{packing}/pilot{chain}.tsv")
+    threads: 1
+    resources:
+        mem_mb=1000,
+        runtime=lambda w: max(10, int(CHAIN_RUNS[w.packing].burn_in * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8)),
+    script:
+        "../scripts/sample_pilot.py"
+
+
+rule plan_chains:
+    input:
+        pilots=lambda w: pilot_files(w.packing),
+    output:
+        out("chains/{packing}/plan.json"),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].params(),
+    log:
+        out("logs/sample/{packing}/plan.log"),
+    benchmark:
+        out("benchmarks/sample/{packing}/plan.tsv")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    script:
+        "../scripts/plan_chains.py"
 
 
 rule sample_chain:
+    input:
+        pilot=out("chains/{packing}/pilot{chain}.nc"),
+        plan=out("chains/{packing}/plan.json"),
     output:
         out("chains/{packing}/chain{chain}.nc"),
     params:
@@ -14,7 +53,8 @@ rule sample_chain:
     threads: 1
     resources:
         mem_mb=1000,
-        runtime=lambda w: max(10, int(CHAIN_RUNS[w.packing].sweeps * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8)),
+        runtime=lambda w: max(10, int((CHAIN_RUNS[w.packing].max_sweeps or CHAIN_RUNS[w.packing].sweeps)
+                                      * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8)),
     script:
         "../scripts/sample_chain.py"
 

@@ -92,19 +92,19 @@ def _accumulate_frozen(W, n_sweeps, batch_size, batch_sum, sum_sq) -> None:
         sum_sq += n_sweeps * W ** 2
 
 
-def _numba_seed(case: Case, seed: int, chain: int) -> int:
-    return int(case.seed_sequence(seed, chain).generate_state(1, np.uint32)[0])
+def _numba_seed(case: Case, seed: int, chain: int, stage: int = 0) -> int:
+    return int(case.seed_sequence(seed, chain, stage).generate_state(1, np.uint32)[0])
 
 
 class _MetropolisChain:
-    def __init__(self, case: Case, hull):
+    def __init__(self, case: Case, hull, start: np.ndarray):
         if case.right_wall != "rigid":
             raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
                                "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
         system = case.system
         pk = system.packing
         self.qmap = qmap = QMap(system)
-        self.q = qmap.q_of(hull.interior)
+        self.q = qmap.q_of(start)
         self.W, self.lateral = qmap.loads_and_laterals(self.q)
         scale = max(case.p1, case.p2, case.F)
         carries = self.W > 1e-12 * scale
@@ -138,7 +138,8 @@ class _MetropolisChain:
 
 
 class _HitAndRunChain:
-    def __init__(self, case: Case, hull, with_v_modes: bool = True, boundary_moves: int | None = None):
+    def __init__(self, case: Case, hull, start: np.ndarray, with_v_modes: bool = True,
+                 boundary_moves: int | None = None):
         system = case.system
         self.pos = np.flatnonzero(hull.positive)
         self.directions = hitandrun.direction_set(hull, with_v_modes)
@@ -147,7 +148,7 @@ class _HitAndRunChain:
             boundary_moves = -(-d.n_boundary // BOUNDARY_FRACTION) if d.n_v else d.n_boundary
         self.boundary_moves = boundary_moves
         self.group_start, self.group_moves = d.groups(self.boundary_moves)
-        self.f = hull.interior[self.pos].copy()
+        self.f = np.clip(start[self.pos], 0.0, None)
         self.n_vars = system.n_vars
         self.A = system.A[:, self.pos].tocsr()
         self.b = system.b
@@ -194,9 +195,12 @@ class _HitAndRunChain:
 
 
 def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int,
-              chain: int, quiet: bool = True, label: str | None = None, options: dict | None = None) -> ChainResult:
+              chain: int, quiet: bool = True, label: str | None = None, options: dict | None = None,
+              start: np.ndarray | None = None, stage: int = 0) -> ChainResult:
     """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means.
 
+    The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
+    last state of a pilot chain, continued with the seed stream of `stage`).
     `options` go to the hit-and-run engine (with_v_modes, boundary_moves): the benchmark
     uses them to measure each ingredient's gain."""
     if sampler not in SAMPLERS:
@@ -205,9 +209,14 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
         raise SamplerError(f"{case.describe()}: need sweeps >= batches >= 1, got sweeps={sweeps}, batches={n_batches}")
     setup0 = time.process_time()
     hull = analyse(case.system)
-    engine = _MetropolisChain(case, hull) if sampler == "metropolis" else _HitAndRunChain(case, hull, **(options or {}))
+    if start is None:
+        start = hull.interior
+    elif start.shape != hull.interior.shape or np.abs(case.system.A @ start - case.system.b).max() > 1e-7 * max(case.p1, case.p2, case.F):
+        raise SamplerError(f"{case.describe()}: the start state does not balance this packing")
+    engine = (_MetropolisChain(case, hull, start) if sampler == "metropolis"
+              else _HitAndRunChain(case, hull, start, **(options or {})))
     setup_seconds = time.process_time() - setup0
-    metropolis.seed_generator(_numba_seed(case, seed, chain))  # numba's generator, apart from numpy's
+    metropolis.seed_generator(_numba_seed(case, seed, chain, stage))  # numba's generator, apart from numpy's
     batch_size = sweeps // n_batches
     n_grains = case.packing.n_grains
     batch_sum = np.zeros((n_batches, n_grains))
