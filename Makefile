@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures test pytest ci-grid
+.PHONY: install figures test pytest ci-grid bench-hopsy
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -28,3 +28,16 @@ ci-grid: $(STAMP)
 	$(VENV)/bin/snakemake -n --workflow-profile profiles/default --configfile config/ci.yaml 2>&1 | grep -q "Nothing to be done"
 
 test: pytest ci-grid
+
+# The outside peer for benchmarks/bench_hopsy.py, in a venv of its own so the
+# project's lock stays free of hopsy and its dependencies (run by hand, never in CI).
+HOPSY_VENV := .venv-hopsy
+$(HOPSY_VENV)/.installed: environment-lock.txt benchmarks/requirements-hopsy.txt
+	python3 -m venv $(HOPSY_VENV)
+	$(HOPSY_VENV)/bin/pip install --quiet --require-hashes -r environment-lock.txt
+	$(HOPSY_VENV)/bin/pip install --quiet -r benchmarks/requirements-hopsy.txt
+	$(HOPSY_VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e .
+	touch $@
+
+bench-hopsy: $(HOPSY_VENV)/.installed
+	$(HOPSY_VENV)/bin/python benchmarks/bench_hopsy.py

@@ -10,6 +10,7 @@ import scipy.sparse.linalg as spla
 
 from ..case import Case
 from ..feasibility import analyse
+from ..geometry import SQRT3
 from ..qcoords import QMap
 from . import hitandrun, metropolis
 
@@ -112,23 +113,27 @@ class _MetropolisChain:
         self.movable = np.flatnonzero(self.is_movable).astype(np.int64)
         self.args = (qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, qmap.upper_right,
                      pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64))
+        self.case = case
         n, n_lat = pk.n_grains, len(self.lateral)
         self.scratch = (np.empty(n), np.empty(n_lat), np.empty(n), np.zeros(pk.N + 1, np.int64),
                         np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
-        self.counts = np.zeros(3, np.int64)
+        self.counts = np.zeros(4, np.int64)
         self.max_drift = 0.0
         self.work_per_sweep = self.movable.size * pk.N
+        # p2 = 0 and F/p1 <= sqrt3/2: the q are free on [0, 1] (SPEC section 2), so no lateral is checked;
+        # every refresh verifies it
+        self.check_laterals = not (case.p2 == 0 and case.F <= SQRT3 / 2 * case.p1)
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.movable.size == 0:
             _accumulate_frozen(self.W, n_sweeps, batch_size, batch_sum, sum_sq)
             return
         drift = metropolis.run_sweeps(n_sweeps, batch_size, self.q, self.W, self.lateral, self.movable,
-                                      self.is_movable, *self.args, batch_sum, sum_sq, self.counts,
-                                      *self.scratch)
+                                      self.is_movable, *self.args, self.check_laterals, batch_sum, sum_sq,
+                                      self.counts, *self.scratch)
         self.max_drift = max(self.max_drift, drift)
-        if self.lateral.min() < -BALANCE_TOLERANCE:
-            raise RuntimeError("metropolis: a lateral force went negative")
+        if self.lateral.min() < -BALANCE_TOLERANCE or self.counts[3]:
+            raise RuntimeError(f"metropolis: a lateral force went negative in {self.case.describe()}")
 
     def tally(self):
         return int(self.counts[0]), int(self.counts[1] + self.counts[2]), int(self.counts[1])

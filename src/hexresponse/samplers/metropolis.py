@@ -25,9 +25,23 @@ def seed_generator(seed):
 
 
 @numba.njit(cache=True)
+def _restore(row_start, row_lo, row_hi, i, last, W, W_new):
+    """Undo a rejected move's trial loads in rows i+1..last (W_new mirrors W between moves)."""
+    for r in range(i + 1, last + 1):
+        start = row_start[r]
+        for c in range(row_lo[r], row_hi[r] + 1):
+            W_new[start + c] = W[start + c]
+
+
+@numba.njit(cache=True)
 def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left, upper_right,
-                     layer_of, column_of, W_new, row_lo, row_hi, row_shift):
-    """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection."""
+                     layer_of, column_of, W_new, row_lo, row_hi, row_shift, check_laterals):
+    """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection.
+
+    W_new equals W outside a move, so trial loads need no test of which row they are in.
+    With check_laterals False (p2 = 0 and F/p1 <= sqrt3/2, where no lateral can turn
+    negative) the laterals are neither checked nor kept; the caller recomputes them.
+    """
     n_layers = row_start.shape[0] - 1
     i = layer_of[g]
     k = column_of[g]
@@ -36,7 +50,7 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
     lat = start + i
     q_old = q[g]
     shift = TWO_OVER_SQRT3 * (q_new - q_old) * W[g]
-    if shift < 0.0:  # a row shifted up cannot turn negative
+    if check_laterals and shift < 0.0:  # a row shifted up cannot turn negative
         for s in range(k + 1, n + 1):
             if lateral[lat + s] + shift < 0.0:
                 return 1
@@ -60,6 +74,8 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
             lo = 0
         if hi > n - 1:
             hi = n - 1
+        row_lo[r] = lo
+        row_hi[r] = hi
         lat = start + r
         running = lateral[lat + lo]
         for c in range(lo, hi + 1):
@@ -69,39 +85,39 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
             ul = upper_left[h]
             ur = upper_right[h]
             if ul >= 0:
-                cu = column_of[ul]
-                wu = W_new[ul] if (cu >= row_lo[r - 1] and cu <= row_hi[r - 1] and r - 1 > i) else W[ul]
-                w += (1.0 - q[ul]) * wu
+                w += (1.0 - q[ul]) * W_new[ul]
             if ur >= 0:
-                cu = column_of[ur]
-                wu = W_new[ur] if (cu >= row_lo[r - 1] and cu <= row_hi[r - 1] and r - 1 > i) else W[ur]
-                incoming_right = q[ur] * wu
+                incoming_right = q[ur] * W_new[ur]
                 w += incoming_right
             W_new[h] = w
             if is_movable[h]:
                 if w <= 0.0:
                     q[g] = q_old
+                    _restore(row_start, row_lo, row_hi, i, r, W, W_new)
                     return 2
                 ratio *= w / W[h]
                 if ratio > 1e150 or ratio < 1e-150:
                     log_ratio += np.log(ratio)
                     ratio = 1.0
-            running += TWO_OVER_SQRT3 * (q[h] * w - incoming_right)
-            if running < 0.0:
-                q[g] = q_old
-                return 1
-        shift = running - lateral[lat + hi + 1]
-        if shift < 0.0:
-            for s in range(hi + 2, n + 1):
-                if lateral[lat + s] + shift < 0.0:
+            if check_laterals:
+                running += TWO_OVER_SQRT3 * (q[h] * w - incoming_right)
+                if running < 0.0:
                     q[g] = q_old
+                    _restore(row_start, row_lo, row_hi, i, r, W, W_new)
                     return 1
-        row_lo[r] = lo
-        row_hi[r] = hi
-        row_shift[r] = shift
+        if check_laterals:
+            shift = running - lateral[lat + hi + 1]
+            if shift < 0.0:
+                for s in range(hi + 2, n + 1):
+                    if lateral[lat + s] + shift < 0.0:
+                        q[g] = q_old
+                        _restore(row_start, row_lo, row_hi, i, r, W, W_new)
+                        return 1
+            row_shift[r] = shift
     log_ratio += np.log(ratio)
     if log_ratio < 0.0 and np.random.random() >= np.exp(log_ratio):
         q[g] = q_old
+        _restore(row_start, row_lo, row_hi, i, n_layers - 1, W, W_new)
         return 2
     # accept: write the cone's loads and shift the laterals
     for r in range(i, n_layers):
@@ -113,6 +129,8 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
         if r > i:
             for c in range(lo, hi + 1):
                 W[start + c] = W_new[start + c]
+            if not check_laterals:
+                continue
             running = lateral[lat + lo]
             for c in range(lo, hi + 1):
                 h = start + c
@@ -122,7 +140,7 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
                 lateral[lat + c + 1] = running
             for s in range(hi + 2, n + 1):
                 lateral[lat + s] += row_shift[r]
-        else:
+        elif check_laterals:
             for s in range(lo + 1, n + 1):
                 lateral[lat + s] += row_shift[r]
     return 0
@@ -130,21 +148,23 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
 
 @numba.njit(cache=True)
 def run_sweeps(n_sweeps, batch_size, q, W, lateral, movable, is_movable, top_load, p1,
-               row_start, upper_left, upper_right, layer_of, column_of,
+               row_start, upper_left, upper_right, layer_of, column_of, check_laterals,
                batch_sum, sum_sq, counts, W_check, lateral_check, W_new, row_lo, row_hi, row_shift):
     """n_sweeps sweeps of len(movable) proposals; accumulates W per batch into batch_sum.
 
-    counts: [accepted, lateral rejections, Metropolis rejections]. Returns the largest
+    counts: [accepted, lateral rejections, Metropolis rejections, negative laterals found at
+    a refresh while checks were skipped (must stay 0)]. Returns the largest
     drift found when loads are recomputed from scratch (once per batch).
     """
     n_move = movable.shape[0]
     worst = 0.0
+    W_new[:] = W
     for sweep in range(n_sweeps):
         for _ in range(n_move):
             g = movable[np.random.randint(n_move)]
             outcome = _metropolis_move(g, np.random.random(), q, W, lateral, is_movable, row_start,
                                        upper_left, upper_right, layer_of, column_of,
-                                       W_new, row_lo, row_hi, row_shift)
+                                       W_new, row_lo, row_hi, row_shift, check_laterals)
             counts[outcome] += 1
         if batch_size > 0:
             b = sweep // batch_size
@@ -156,7 +176,13 @@ def run_sweeps(n_sweeps, batch_size, q, W, lateral, movable, is_movable, top_loa
                 for h in range(W.shape[0]):
                     worst = max(worst, abs(W_check[h] - W[h]))
                     W[h] = W_check[h]
+                    W_new[h] = W_check[h]
                 for s in range(lateral.shape[0]):
-                    worst = max(worst, abs(lateral_check[s] - lateral[s]))
+                    if check_laterals:
+                        worst = max(worst, abs(lateral_check[s] - lateral[s]))
+                    elif lateral_check[s] < -REFRESH_TOLERANCE * p1:
+                        counts[3] += 1  # the bound that let us skip the checks failed
                     lateral[s] = lateral_check[s]
+    if not check_laterals:  # the laterals were not kept: recompute them for the caller
+        forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W_check, lateral)
     return worst
