@@ -86,3 +86,22 @@ def test_v_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N,
     assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
     null_dim = A.shape[1] - np.linalg.matrix_rank(A)
     assert np.linalg.matrix_rank(np.vstack([wheels, v])) == null_dim
+
+
+@pytest.mark.parametrize("sampler", ["metropolis", "hitandrun"])
+def test_a_saved_setup_and_a_continued_pilot_give_the_same_chain_as_a_fresh_one(tmp_path, sampler):
+    from hexresponse.samplers.chains import load_setup, prepare, save_setup
+    case = Case.build(4, 1.0, 1.0, 3.0)
+    save_setup(prepare(case, sampler), tmp_path / "setup.npz")
+    setup = load_setup(case, tmp_path / "setup.npz")
+    fresh = run_chain(case, sampler, 256, 0, 32, 5, 1)
+    cached = run_chain(case, sampler, 256, 0, 32, 5, 1, setup=setup)
+    assert np.array_equal(fresh.batch_means, cached.batch_means)
+    # a continuation starts where the pilot stopped, on its own seed stream
+    pilot = run_chain(case, sampler, 128, 0, 32, 5, 1, setup=setup)
+    more = run_chain(case, sampler, 128, 0, 32, 5, 1, setup=setup, start=pilot.state, stage=1)
+    again = run_chain(case, sampler, 128, 0, 32, 5, 1, setup=setup, start=pilot.state, stage=1)
+    assert np.array_equal(more.batch_means, again.batch_means)
+    assert not np.array_equal(more.batch_means, pilot.batch_means)
+    with pytest.raises(SamplerError, match="does not balance"):
+        run_chain(case, sampler, 128, 0, 32, 5, 1, setup=setup, start=pilot.state * 2)

@@ -41,9 +41,14 @@ class Run:
     def name(self) -> str:
         return self.case.name
 
+    def chain_params(self) -> dict:
+        """What a pilot or production chain depends on (its length comes from the plan file),
+        so a new target replans and resamples but keeps the pilots."""
+        return {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
+                "seed": self.seed}
+
     def params(self) -> dict:
-        p = {**self.case.as_dict(), "sampler": self.sampler, "chains": self.chains, "sweeps": self.sweeps,
-             "burn_in": self.burn_in, "batches": self.batches, "seed": self.seed}
+        p = {**self.chain_params(), "chains": self.chains, "sweeps": self.sweeps}
         if self.target_abs_err is not None or self.target_rel_err is not None:
             relative = self.target_rel_err is not None and self.case.p2 == 0
             p.update(target_abs_err=self.target_abs_err, target_rel_err=self.target_rel_err if relative else None,
@@ -216,13 +221,20 @@ def target_of(params: dict, case: Case):
     return PrecisionTarget(params.get("target_abs_err"), params.get("target_rel_err"), relative)
 
 
-def pilot_job(params: dict, chain: int, out: str) -> None:
+def prepare_job(params: dict, out: str) -> None:
+    """The LP and direction set of one packing, shared by all its pilot and production chains."""
+    from .samplers.chains import prepare, save_setup
+    save_setup(prepare(_case_from_params(params), params["sampler"]), out)
+
+
+def pilot_job(params: dict, chain: int, setup: str, out: str) -> None:
     """The pilot: burn_in sweeps from the LP centre; it burns the chain in and plans its length."""
     from .io import write_atomic
     from .response import sample_chain
-    burn_in = int(params["burn_in"])
-    ds = sample_chain(_case_from_params(params), params["sampler"], burn_in, 0, PILOT_BATCHES, int(params["seed"]),
-                      chain, quiet=False)
+    from .samplers.chains import load_setup
+    case = _case_from_params(params)
+    ds = sample_chain(case, params["sampler"], int(params["burn_in"]), 0, PILOT_BATCHES, int(params["seed"]),
+                      chain, quiet=False, setup=load_setup(case, setup))
     write_atomic(ds, out)
 
 
@@ -244,17 +256,19 @@ def plan_job(params: dict, pilots: list[str], out: str) -> None:
     _atomic_text(out, json.dumps(plan, indent=2, sort_keys=True))
 
 
-def sample_job(params: dict, chain: int, pilot: str, plan: str, out: str) -> None:
+def sample_job(params: dict, chain: int, setup: str, pilot: str, plan: str, out: str) -> None:
     """The production chain: continues the pilot's last state for the planned sweeps."""
     import json
     import xarray as xr
     from .io import write_atomic
     from .response import sample_chain
+    from .samplers.chains import load_setup
     with open(plan) as fh:
         planned = json.load(fh)
+    case = _case_from_params(params)
     start = xr.load_dataset(pilot)["state"].values
-    ds = sample_chain(_case_from_params(params), params["sampler"], int(planned["sweeps"]), 0, int(params["batches"]),
-                      int(params["seed"]), chain, quiet=False, start=start, stage=1,
+    ds = sample_chain(case, params["sampler"], int(planned["sweeps"]), 0, int(params["batches"]),
+                      int(params["seed"]), chain, quiet=False, start=start, stage=1, setup=load_setup(case, setup),
                       attrs={"pilot_sweeps": int(params["burn_in"]), "cap_hit": int(planned["cap_hit"]),
                              "required_sweeps": float(planned["required_sweeps"] or 0.0)})
     ds.attrs["burn_in"] = int(params["burn_in"])  # the pilot burned this chain in

@@ -36,8 +36,9 @@ def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage:
 
 def sample_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int, chain: int,
                  quiet: bool = True, start: np.ndarray | None = None, stage: int = 0,
-                 attrs: dict | None = None) -> xr.Dataset:
-    result = run_chain(case, sampler, sweeps, burn_in, n_batches, seed, chain, quiet=quiet, start=start, stage=stage)
+                 attrs: dict | None = None, setup=None) -> xr.Dataset:
+    result = run_chain(case, sampler, sweeps, burn_in, n_batches, seed, chain, quiet=quiet, start=start, stage=stage,
+                       setup=setup)
     return chain_dataset(case, result, seed, chain, stage, attrs)
 
 

@@ -1,13 +1,32 @@
 # One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
 # own, shared by every F of the same (N, P, p1, p2, wall).
-# pilot (burn_in sweeps) -> plan (chain length: fixed, or from the error target) -> chain.
+# setup (LP, directions) -> pilot (burn_in sweeps) -> plan (chain length: fixed, or from
+# the error target) -> chain.
+
+
+rule prepare_packing:
+    output:
+        out("chains/{packing}/setup.npz"),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
+    log:
+        out("logs/sample/{packing}/setup.log"),
+    benchmark:
+        out("benchmarks/sample/{packing}/setup.tsv")
+    threads: 1
+    resources:
+        mem_mb=1000,
+    script:
+        "../scripts/prepare_packing.py"
 
 
 rule sample_pilot:
+    input:
+        setup=out("chains/{packing}/setup.npz"),
     output:
         out("chains/{packing}/pilot{chain}.nc"),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].params(),
+        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
     log:
         out("logs/sample/{packing}/pilot{chain}.log"),
     benchmark:
@@ -40,12 +59,13 @@ rule plan_chains:
 
 rule sample_chain:
     input:
+        setup=out("chains/{packing}/setup.npz"),
         pilot=out("chains/{packing}/pilot{chain}.nc"),
         plan=out("chains/{packing}/plan.json"),
     output:
         out("chains/{packing}/chain{chain}.nc"),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].params(),
+        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
     log:
         out("logs/sample/{packing}/chain{chain}.log"),
     benchmark:

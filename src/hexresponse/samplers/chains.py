@@ -9,7 +9,7 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ..case import Case
-from ..feasibility import analyse
+from ..feasibility import Hull, analyse
 from ..geometry import SQRT3
 from ..qcoords import QMap
 from . import hitandrun, metropolis
@@ -144,10 +144,10 @@ class _MetropolisChain:
 
 class _HitAndRunChain:
     def __init__(self, case: Case, hull, start: np.ndarray, with_v_modes: bool = True,
-                 boundary_moves: int | None = None):
+                 boundary_moves: int | None = None, directions: hitandrun.DirectionSet | None = None):
         system = case.system
         self.pos = np.flatnonzero(hull.positive)
-        self.directions = hitandrun.direction_set(hull, with_v_modes)
+        self.directions = directions if directions is not None else hitandrun.direction_set(hull, with_v_modes)
         d = self.directions
         if boundary_moves is None:  # dense and costly; V modes do the global mixing (docs/performance.md)
             boundary_moves = -(-d.n_boundary // BOUNDARY_FRACTION) if d.n_v else d.n_boundary
@@ -199,13 +199,65 @@ class _HitAndRunChain:
                 "boundary_moves_per_sweep": self.boundary_moves}
 
 
+@dataclass
+class Setup:
+    """What a chain needs before its first sweep, computed once per packing: the LP's hull
+    and, for hitandrun, the direction set (about a minute at N = 40 under pressure)."""
+
+    hull: Hull
+    directions: hitandrun.DirectionSet | None = None
+
+
+def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
+    hull = analyse(case.system)
+    directions = None
+    if sampler == "hitandrun":
+        directions = hitandrun.direction_set(hull, (options or {}).get("with_v_modes", True))
+    return Setup(hull, directions)
+
+
+def save_setup(setup: Setup, path) -> None:
+    """Write the setup atomically (numpy .npz)."""
+    import os
+    import tempfile
+    from pathlib import Path
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    arrays = {"positive": setup.hull.positive, "interior": setup.hull.interior, "margin": setup.hull.margin}
+    d = setup.directions
+    if d is not None:
+        arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
+                      groups=np.array([d.n_wheels, d.n_v, d.n_boundary]))
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
+    os.close(fd)
+    try:
+        np.savez(tmp, **arrays)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def load_setup(case: Case, path) -> Setup:
+    with np.load(path) as z:
+        hull = Hull(case.system, z["positive"], z["interior"], float(z["margin"]))
+        directions = None
+        if "groups" in z:
+            directions = hitandrun.DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]))
+    if hull.positive.shape != (case.system.n_vars,):
+        raise SamplerError(f"{case.describe()}: the setup file {path} belongs to another packing")
+    return Setup(hull, directions)
+
+
 def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int,
               chain: int, quiet: bool = True, label: str | None = None, options: dict | None = None,
-              start: np.ndarray | None = None, stage: int = 0) -> ChainResult:
+              start: np.ndarray | None = None, stage: int = 0, setup: Setup | None = None) -> ChainResult:
     """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means.
 
     The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
-    last state of a pilot chain, continued with the seed stream of `stage`).
+    last state of a pilot chain, continued with the seed stream of `stage`). `setup` (from
+    `prepare`) skips the LP and the direction set.
     `options` go to the hit-and-run engine (with_v_modes, boundary_moves): the benchmark
     uses them to measure each ingredient's gain."""
     if sampler not in SAMPLERS:
@@ -213,13 +265,14 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     if n_batches < 1 or sweeps < n_batches:
         raise SamplerError(f"{case.describe()}: need sweeps >= batches >= 1, got sweeps={sweeps}, batches={n_batches}")
     setup0 = time.process_time()
-    hull = analyse(case.system)
+    setup = setup or prepare(case, sampler, options)
+    hull = setup.hull
     if start is None:
         start = hull.interior
     elif start.shape != hull.interior.shape or np.abs(case.system.A @ start - case.system.b).max() > 1e-7 * max(case.p1, case.p2, case.F):
         raise SamplerError(f"{case.describe()}: the start state does not balance this packing")
     engine = (_MetropolisChain(case, hull, start) if sampler == "metropolis"
-              else _HitAndRunChain(case, hull, start, **(options or {})))
+              else _HitAndRunChain(case, hull, start, directions=setup.directions, **(options or {})))
     setup_seconds = time.process_time() - setup0
     metropolis.seed_generator(_numba_seed(case, seed, chain, stage))  # numba's generator, apart from numpy's
     batch_size = sweeps // n_batches
