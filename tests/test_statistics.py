@@ -68,3 +68,15 @@ def test_plan_sweeps_scales_the_pilot_error_to_the_target():
     assert capped["sweeps"] == 4096 and capped["cap_hit"]
     none = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 640, 4096, 32)
     assert none["sweeps"] == 640 and not none["cap_hit"]
+
+
+def test_precision_target_checks_absolute_and_relative_errors():
+    from hexresponse.response import PrecisionTarget
+    G = np.array([0.5, 0.1, 0.01, 0.2])
+    err = np.array([0.004, 0.004, 0.004, 0.0])      # the last grain has no error bar
+    assert PrecisionTarget(abs_err=0.005).check(G, err) == (True, pytest.approx(0.8))
+    assert not PrecisionTarget(abs_err=0.003).check(G, err)[0]
+    relative = np.array([False, True, False, True])
+    met, worst = PrecisionTarget(abs_err=0.005, rel_err=0.03, relative=relative).check(G, err)
+    assert not met and worst == pytest.approx(0.004 / 0.003)   # 3% of 0.1 on grain 1
+    assert not PrecisionTarget().active and PrecisionTarget().check(G, err)[0]
