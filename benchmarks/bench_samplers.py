@@ -30,9 +30,11 @@ def observables(case: Case) -> dict[str, int]:
 
 
 # name: (sampler, options). hitandrun-local is issue 3's hit-and-run (wheels and every
-# dense boundary mode each sweep, no V modes): the V modes' gain is measured against it.
+# dense boundary mode each sweep); hitandrun-patch replaces the dense modes by patch
+# modes; hitandrun adds the V modes. Each ingredient's gain is the step between rows.
 VARIANTS = {"metropolis": ("metropolis", {}),
-            "hitandrun-local": ("hitandrun", {"with_v_modes": False}),
+            "hitandrun-local": ("hitandrun", {"with_v_modes": False, "with_local_modes": False}),
+            "hitandrun-patch": ("hitandrun", {"with_v_modes": False}),
             "hitandrun": ("hitandrun", {})}
 
 
@@ -72,9 +74,12 @@ CASES = {
     "c": [Case.build(20, 1.0, 1.0, 10.0, right_wall="piston")],
 }
 # sweeps per chain (full, quick), chosen so each chain spans many tau; None: not run
-SWEEPS = {("a", "metropolis"): (20000, 1000), ("a", "hitandrun-local"): (20000, None), ("a", "hitandrun"): (20000, 1000),
-          ("b", "metropolis"): (400000, 10000), ("b", "hitandrun-local"): (40000, None), ("b", "hitandrun"): (20000, 1000),
-          ("c", "hitandrun-local"): (40000, None), ("c", "hitandrun"): (20000, 1000)}
+SWEEPS = {("a", "metropolis"): (20000, 1000), ("a", "hitandrun-local"): (20000, None),
+          ("a", "hitandrun-patch"): (20000, None), ("a", "hitandrun"): (20000, 1000),
+          ("b", "metropolis"): (400000, 10000), ("b", "hitandrun-local"): (40000, None),
+          ("b", "hitandrun-patch"): (40000, None), ("b", "hitandrun"): (20000, 1000),
+          ("c", "hitandrun-local"): (40000, None), ("c", "hitandrun-patch"): (40000, None),
+          ("c", "hitandrun"): (20000, 1000)}
 QUICK_MAX_N = 20
 
 

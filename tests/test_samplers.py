@@ -71,7 +71,7 @@ def test_balance_is_kept_over_a_long_chain():
 
 
 @pytest.mark.parametrize("wall,N,p2,F", [("rigid", 3, 0.0, 1.0), ("rigid", 6, 1.0, 5.0), ("piston", 6, 1.0, 5.0)])
-def test_v_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N, p2, F):
+def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N, p2, F):
     from hexresponse.feasibility import analyse
     from hexresponse.samplers import hitandrun
     case = Case.build(N, 1.0, p2, F, right_wall=wall)
@@ -86,6 +86,10 @@ def test_v_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N,
     assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
     null_dim = A.shape[1] - np.linalg.matrix_rank(A)
     assert np.linalg.matrix_rank(np.vstack([wheels, v])) == null_dim
+    patches = hitandrun.patch_modes(case.system, hull.positive).toarray()
+    assert patches.shape[0] > 0 and np.abs(A @ patches.T).max() < 1e-9
+    if p2 > 0:  # under pressure wheels and patches alone span it too (at p2 = 0 they need the complement)
+        assert np.linalg.matrix_rank(np.vstack([wheels, patches])) == null_dim
 
 
 @pytest.mark.parametrize("sampler", ["metropolis", "hitandrun"])

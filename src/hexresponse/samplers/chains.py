@@ -17,7 +17,6 @@ from . import hitandrun, metropolis
 SAMPLERS = ("metropolis", "hitandrun")
 BALANCE_TOLERANCE = 1e-9
 CHUNK_WORK = 2e6   # grain updates per kernel call
-BOUNDARY_FRACTION = 8  # with V modes, a sweep moves along 1/8 of the dense boundary modes
 
 
 class SamplerError(ValueError):
@@ -144,15 +143,12 @@ class _MetropolisChain:
 
 class _HitAndRunChain:
     def __init__(self, case: Case, hull, start: np.ndarray, with_v_modes: bool = True,
-                 boundary_moves: int | None = None, directions: hitandrun.DirectionSet | None = None):
+                 with_local_modes: bool = True, directions: hitandrun.DirectionSet | None = None):
         system = case.system
         self.pos = np.flatnonzero(hull.positive)
-        self.directions = directions if directions is not None else hitandrun.direction_set(hull, with_v_modes)
-        d = self.directions
-        if boundary_moves is None:  # dense and costly; V modes do the global mixing (docs/performance.md)
-            boundary_moves = -(-d.n_boundary // BOUNDARY_FRACTION) if d.n_v else d.n_boundary
-        self.boundary_moves = boundary_moves
-        self.group_start, self.group_moves = d.groups(self.boundary_moves)
+        self.directions = directions if directions is not None else hitandrun.direction_set(
+            hull, with_v_modes, with_local_modes)
+        self.group_start, self.group_moves = self.directions.groups()
         self.f = np.clip(start[self.pos], 0.0, None)
         self.n_vars = system.n_vars
         self.A = system.A[:, self.pos].tocsr()
@@ -163,13 +159,13 @@ class _HitAndRunChain:
         self.scale = max(case.p1, case.p2, case.F)
         self.counts = np.zeros(2, np.int64)
         self.max_drift = 0.0
-        nnz = np.diff(d.indptr)
+        nnz = np.diff(self.directions.indptr)
         self.work_per_sweep = int(self.group_moves @ [nnz[a:b].mean() if b > a else 0.0
                                                       for a, b in zip(self.group_start, self.group_start[1:])]) + self.W_map.nnz
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         d = self.directions
-        if d.n_wheels + d.n_v + d.n_boundary == 0:
+        if d.n_wheels + d.n_patch + d.n_v + d.n_boundary == 0:
             _accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
             return
         hitandrun.run_sweeps(n_sweeps, batch_size, self.f, d.indptr, d.indices, d.values, self.group_start,
@@ -195,8 +191,8 @@ class _HitAndRunChain:
     @property
     def extra(self):
         d = self.directions
-        return {"n_wheels": d.n_wheels, "n_v_modes": d.n_v, "n_boundary_modes": d.n_boundary,
-                "boundary_moves_per_sweep": self.boundary_moves}
+        return {"n_wheels": d.n_wheels, "n_patch_modes": d.n_patch, "n_v_modes": d.n_v,
+                "n_complement_modes": d.n_boundary}
 
 
 @dataclass
@@ -212,7 +208,9 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     hull = analyse(case.system)
     directions = None
     if sampler == "hitandrun":
-        directions = hitandrun.direction_set(hull, (options or {}).get("with_v_modes", True))
+        options = options or {}
+        directions = hitandrun.direction_set(hull, options.get("with_v_modes", True),
+                                             options.get("with_local_modes", True))
     return Setup(hull, directions)
 
 
@@ -227,7 +225,7 @@ def save_setup(setup: Setup, path) -> None:
     d = setup.directions
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
-                      groups=np.array([d.n_wheels, d.n_v, d.n_boundary]))
+                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary]))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
     os.close(fd)
     try:
@@ -258,7 +256,7 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
     last state of a pilot chain, continued with the seed stream of `stage`). `setup` (from
     `prepare`) skips the LP and the direction set.
-    `options` go to the hit-and-run engine (with_v_modes, boundary_moves): the benchmark
+    `options` go to the hit-and-run engine (with_v_modes, with_local_modes): the benchmark
     uses them to measure each ingredient's gain."""
     if sampler not in SAMPLERS:
         raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")

@@ -4,16 +4,20 @@ Directions are self-stress states (A v = 0, zero on forces that vanish in every
 state):
 - wheels: around every grain with six grain neighbours, +1 on the six spokes and
   -1 on the six rim contacts (each grain of the rim is then balanced);
+- patch modes: around every grain that lacks a wheel (top and bottom rows, walls), a
+  basis of the self-stresses supported within two contacts of it (wall and floor
+  reactions included); they mix the boundary region locally;
 - V modes: from every grain, +1 on the straight line of contacts down-left to the
   floor and (about) -1 on the line down-right, closed by the row laterals, walls and
   floor they reach. They move load between the two lattice directions in one step,
   the slow mode of local moves (docs/performance.md);
-- boundary modes: an orthonormal basis of what the wheels leave out of the null
-  space (top row, walls, floor), computed once by dense linear algebra.
+- complement modes: an orthonormal basis of what wheels and patch modes leave out of
+  the null space, computed once by sparse or dense linear algebra (none under pressure
+  in every packing measured: wheels and patches span it).
 A move picks a direction v, computes the exact chord {t : f + t v >= 0} from the
 non-zeros of v, and draws t uniformly on it. Each move leaves the uniform measure
-invariant and wheels plus boundary modes span the affine hull, so the chain is exact
-for any right wall, pressure and overload; V modes only speed it up.
+invariant and wheels, patches and complement span the affine hull, so the chain is
+exact for any right wall, pressure and overload; V modes only speed it up.
 """
 from __future__ import annotations
 
@@ -66,6 +70,57 @@ def _row(system: ForceSystem, layer: int) -> list[int]:
     return row + ([system.wall_var(layer)] if system.n_wall else [])
 
 
+def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
+    """Wall and floor reaction variables acting on each grain."""
+    pk = system.packing
+    out: dict[int, list[int]] = {}
+    if system.n_wall:
+        for i in range(pk.N + 1):
+            out.setdefault(int(pk.row_start[i] + pk.row_length(i) - 1), []).append(system.wall_var(i))
+    for j in range(pk.row_length(pk.N)):
+        out.setdefault(int(pk.row_start[pk.N] + j), []).append(system.floor_var(j))
+    return out
+
+
+def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
+    """(n_modes, n_positive) self-stresses supported near each grain without a wheel.
+
+    The patch is every grain within `radius` contacts of it; the support, the contacts
+    between patch grains that can be positive and their wall and floor reactions; the
+    modes, an orthonormal basis of the null space of A on that support (a small dense SVD).
+    """
+    pk = system.packing
+    A = system.A.tocsc()
+    nb, slot = pk.neighbours, pk.contact_of_slot
+    reactions = _reactions_of_grain(system)
+    reduced = np.cumsum(positive) - 1
+    cols, vals = [], []
+    for g in np.flatnonzero((nb < 0).any(axis=1)):
+        patch, frontier = {int(g)}, {int(g)}
+        for _ in range(radius):
+            frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
+            patch |= frontier
+        support = {int(slot[a, k]) for a in patch for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in patch}
+        support.update(v for a in patch for v in reactions.get(a, []))
+        support = np.array(sorted(v for v in support if positive[v]))
+        if support.size == 0:
+            continue
+        sub = A[:, support]
+        rows = np.unique(sub.nonzero()[0])
+        for mode in scipy.linalg.null_space(sub[rows].toarray()).T:
+            keep = np.abs(mode) > 1e-12
+            cols.append(reduced[support[keep]])
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+    return _stack_rows(cols, vals, int(positive.sum()))
+
+
+def _stack_rows(cols: list[np.ndarray], vals: list[np.ndarray], n_columns: int) -> sp.csr_matrix:
+    if not cols:
+        return sp.csr_matrix((0, n_columns))
+    rows = np.concatenate([np.full(len(c), n) for n, c in enumerate(cols)])
+    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(len(cols), n_columns))
+
+
 def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
     """(n_modes, n_positive) unit self-stresses, one per grain where one exists.
 
@@ -105,13 +160,10 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
             cols.append(idx)
             vals.append(mode[keep] / np.linalg.norm(mode[keep]))
             break
-    n_pos = int(positive.sum())
-    if not cols:
-        return sp.csr_matrix((0, n_pos))
-    rows = np.concatenate([np.full(len(c), n) for n, c in enumerate(cols)])
-    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(len(cols), n_pos))
+    return _stack_rows(cols, vals, int(positive.sum()))
 
 
+BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 
 
@@ -141,7 +193,8 @@ def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
             break
         k = min(n - 2, 2 * k)
     modes = vectors[:, zero]
-    assert abs(A @ modes).max() < 1e-11 and (wheels.shape[0] == 0 or abs(wheels @ modes).max() < 1e-11)
+    if modes.shape[1]:
+        assert abs(A @ modes).max() < 1e-11 and (wheels.shape[0] == 0 or abs(wheels @ modes).max() < 1e-11)
     return modes
 
 
@@ -153,38 +206,40 @@ class DirectionSet:
     indices: np.ndarray
     values: np.ndarray
     n_wheels: int
+    n_patch: int
     n_v: int
     n_boundary: int
 
-    def groups(self, boundary_moves: int) -> tuple[np.ndarray, np.ndarray]:
-        """Group bounds and moves per sweep: every wheel and V mode once on average, and
-        `boundary_moves` of the dense boundary modes (the costly ones)."""
-        start = np.cumsum([0, self.n_wheels, self.n_v, self.n_boundary]).astype(np.int64)
-        moves = np.array([self.n_wheels, self.n_v, boundary_moves if self.n_boundary else 0], np.int64)
-        return start, moves
+    def groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """Group bounds and moves per sweep: each direction once on average, but only
+        1/BOUNDARY_FRACTION of the dense boundary modes when V modes do the global mixing."""
+        sizes = [self.n_wheels, self.n_patch, self.n_v, self.n_boundary]
+        moves = sizes[:3] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
+        return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
 
 
-def direction_set(hull: Hull, with_v_modes: bool = True) -> DirectionSet:
+def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True) -> DirectionSet:
+    """Wheels, patch modes, V modes and the dense complement; without patch modes the
+    complement is issue 3's dense boundary basis (the `hitandrun-local` benchmark)."""
     system = hull.system
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
     wheels = wheel_vectors(system)
     keep = np.asarray(abs(wheels[:, ~hull.positive]).sum(axis=1)).ravel() == 0
     wheels = wheels[keep][:, pos]
-    if wheels.shape[0]:
-        residual = abs(A_sparse @ wheels.T).max()
-        assert residual < 1e-12, f"wheel is not a self-stress: {residual}"
+    patches = patch_modes(system, hull.positive) if with_local_modes else sp.csr_matrix((0, len(pos)))
+    v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
+    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9)):
+        if modes.shape[0]:
+            residual = abs(A_sparse @ modes.T).max()
+            assert residual < tol, f"{name} is not a self-stress: {residual}"
     boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
-    v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
-    if v.shape[0]:
-        residual = abs(A_sparse @ v.T).max()
-        assert residual < 1e-9, f"V mode is not a self-stress: {residual}"
-    all_dirs = sp.vstack([wheels, v, sp.csr_matrix(boundary.T)]).tocsr()
+    all_dirs = sp.vstack([wheels, patches, v, sp.csr_matrix(boundary.T)]).tocsr()
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
-                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(v.shape[0]),
-                        int(boundary.shape[1]))
+                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
+                        int(v.shape[0]), int(boundary.shape[1]))
 
 
 @numba.njit(cache=True)
