@@ -84,6 +84,8 @@ def _check_outputs(config_path: str) -> int:
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     signal.signal(signal.SIGTERM, _terminate)
+    # a shell starts background jobs with SIGINT ignored; Ctrl-C or kill -INT must still stop a run cleanly
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     from .response import exact_dataset, merge_chains, sample_chain
     if args.command == "check-outputs":
         return _check_outputs(args.config)
