@@ -5,9 +5,7 @@ A case whose chains have not converged is still drawn, but with hollow markers a
 """
 from __future__ import annotations
 
-import os
 import sys
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -20,7 +18,7 @@ import xarray as xr  # noqa: E402
 from .case import Case  # noqa: E402
 from .forces import ForceSystem, Loads  # noqa: E402
 from .geometry import SQRT3, Packing  # noqa: E402
-from .io import _umask  # noqa: E402
+from .io import atomic_file  # noqa: E402
 
 plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
                      "pdf.fonttype": 42, "svg.hashsalt": "hexresponse", "path.simplify": False})
@@ -30,17 +28,9 @@ METADATA = {"pdf": {"CreationDate": None, "ModDate": None, "Producer": "hexrespo
 def save(fig, stem) -> None:
     """Write stem.pdf and stem.png atomically (temporary file, then rename)."""
     stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     for ext in ("pdf", "png"):
-        fd, tmp = tempfile.mkstemp(prefix=f".{stem.name}.", suffix=f".{ext}", dir=stem.parent)
-        os.close(fd)
-        try:
+        with atomic_file(stem.with_suffix(f".{ext}"), suffix=f".{ext}") as tmp:
             fig.savefig(tmp, format=ext, metadata=METADATA[ext], bbox_inches="tight")
-            os.chmod(tmp, 0o666 & ~_umask())
-            os.replace(tmp, stem.with_suffix(f".{ext}"))
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
     plt.close(fig)
 
 

@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import tempfile
+from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
 
@@ -78,17 +79,29 @@ def _umask() -> int:
     return mask
 
 
-def write_atomic(ds: xr.Dataset, path) -> None:
-    """Write netCDF to a temporary file beside `path`, then rename: never a half-written file."""
+@contextmanager
+def atomic_file(path, suffix: str = ".part"):
+    """Yield a temporary path beside `path`; on success it becomes `path` (umask permissions),
+    on any error it is removed: never a half-written file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".part", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
     os.close(fd)
     try:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        yield tmp
         os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes 0600; results are meant to be shared
         os.replace(tmp, path)
-    except BaseException:
+    finally:
         if os.path.exists(tmp):
             os.unlink(tmp)
-        raise
+
+
+def write_atomic(ds: xr.Dataset, path) -> None:
+    """Write netCDF atomically."""
+    with atomic_file(path) as tmp:
+        ds.to_netcdf(tmp, engine="netcdf4")
+
+
+def write_text_atomic(path, text: str) -> None:
+    with atomic_file(path, suffix="") as tmp:
+        Path(tmp).write_text(text)

@@ -242,6 +242,7 @@ def plan_job(params: dict, pilots: list[str], out: str) -> None:
     """Chain length for every chain of a packing: fixed `sweeps`, or from the error target."""
     import json
     import xarray as xr
+    from .io import write_text_atomic
     from .response import plan_sweeps
     case = _case_from_params(params)
     target = target_of(params, case)
@@ -253,7 +254,7 @@ def plan_job(params: dict, pilots: list[str], out: str) -> None:
               + (" (CAPPED by max_sweeps)" if plan["cap_hit"] else ""), file=sys.stderr)
     else:
         plan = {"sweeps": int(params["sweeps"]), "required_sweeps": None, "cap_hit": False}
-    _atomic_text(out, json.dumps(plan, indent=2, sort_keys=True))
+    write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
 
 
 def sample_job(params: dict, chain: int, setup: str, pilot: str, plan: str, out: str) -> None:
@@ -296,30 +297,18 @@ def state_job(params: dict, out: str) -> None:
     write_atomic(ds, out)
 
 
-def _atomic_text(path: str, text: str) -> None:
-    import os
-    import tempfile
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent)
-    with os.fdopen(fd, "w") as fh:
-        fh.write(text)
-    from .io import _umask
-    os.chmod(tmp, 0o666 & ~_umask())
-    os.replace(tmp, target)
-
-
 def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: str, out_csv: str) -> None:
     import json
     import pandas as pd
     import xarray as xr
     from .analysis import collapse, collapse_table
+    from .io import write_text_atomic
     datasets = [xr.load_dataset(p) for p in responses]
     result = collapse(datasets, interior_depths, edge_depths)
     result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
                         "rhat_max": float(d.attrs["rhat_max"]), "ess_min": float(d.attrs["ess_min"])} for d in datasets]
-    _atomic_text(out_json, json.dumps(result, indent=2, sort_keys=True))
-    _atomic_text(out_csv, pd.DataFrame(collapse_table(result)).to_csv(index=False))
+    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True))
+    write_text_atomic(out_csv, pd.DataFrame(collapse_table(result)).to_csv(index=False))
 
 
 def figure_job(rule: str, inputs, params: dict, stem) -> None:
@@ -347,6 +336,7 @@ def figure_job(rule: str, inputs, params: dict, stem) -> None:
 def convergence_job(responses: list[str], out_csv: str) -> None:
     import pandas as pd
     import xarray as xr
+    from .io import write_text_atomic
     rows = []
     for path in responses:
         with xr.open_dataset(path) as d:
@@ -369,7 +359,7 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
     for _, row in table[table.target_met == 0].iterrows():
         print(f"WARNING: {row.case} MISSED its error target (worst error {row.target_worst_ratio:.2f} x target"
               + (", sweep cap hit)" if row.cap_hit else ")"), file=sys.stderr)
-    _atomic_text(out_csv, table.to_csv(index=False))
+    write_text_atomic(out_csv, table.to_csv(index=False))
 
 
 FIGURE_NAMES = ("fig1_model", "fig2_grain_forces", "fig3a_interior_scaling", "fig3b_edge_collapse",

@@ -11,6 +11,7 @@ import scipy.sparse.linalg as spla
 from ..case import Case
 from ..feasibility import Hull, analyse
 from ..geometry import SQRT3
+from ..io import atomic_file
 from ..qcoords import QMap
 from . import hitandrun, metropolis
 
@@ -142,12 +143,10 @@ class _MetropolisChain:
 
 
 class _HitAndRunChain:
-    def __init__(self, case: Case, hull, start: np.ndarray, with_v_modes: bool = True,
-                 with_local_modes: bool = True, directions: hitandrun.DirectionSet | None = None):
+    def __init__(self, case: Case, hull, start: np.ndarray, directions: hitandrun.DirectionSet):
         system = case.system
         self.pos = np.flatnonzero(hull.positive)
-        self.directions = directions if directions is not None else hitandrun.direction_set(
-            hull, with_v_modes, with_local_modes)
+        self.directions = directions
         self.group_start, self.group_moves = self.directions.groups()
         self.f = np.clip(start[self.pos], 0.0, None)
         self.n_vars = system.n_vars
@@ -216,25 +215,13 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
 
 def save_setup(setup: Setup, path) -> None:
     """Write the setup atomically (numpy .npz)."""
-    import os
-    import tempfile
-    from pathlib import Path
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     arrays = {"positive": setup.hull.positive, "interior": setup.hull.interior, "margin": setup.hull.margin}
     d = setup.directions
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
                       groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary]))
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".npz", dir=path.parent)
-    os.close(fd)
-    try:
+    with atomic_file(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def load_setup(case: Case, path) -> Setup:
@@ -256,8 +243,8 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
     last state of a pilot chain, continued with the seed stream of `stage`). `setup` (from
     `prepare`) skips the LP and the direction set.
-    `options` go to the hit-and-run engine (with_v_modes, with_local_modes): the benchmark
-    uses them to measure each ingredient's gain."""
+    `options` choose the hit-and-run directions (with_v_modes, with_local_modes; see `prepare`):
+    the benchmark uses them to measure each ingredient's gain."""
     if sampler not in SAMPLERS:
         raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")
     if n_batches < 1 or sweeps < n_batches:
@@ -270,7 +257,7 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     elif start.shape != hull.interior.shape or np.abs(case.system.A @ start - case.system.b).max() > 1e-7 * max(case.p1, case.p2, case.F):
         raise SamplerError(f"{case.describe()}: the start state does not balance this packing")
     engine = (_MetropolisChain(case, hull, start) if sampler == "metropolis"
-              else _HitAndRunChain(case, hull, start, directions=setup.directions, **(options or {})))
+              else _HitAndRunChain(case, hull, start, setup.directions))
     setup_seconds = time.process_time() - setup0
     metropolis.seed_generator(_numba_seed(case, seed, chain, stage))  # numba's generator, apart from numpy's
     batch_size = sweeps // n_batches
