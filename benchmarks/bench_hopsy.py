@@ -26,7 +26,7 @@ CHAINS, BATCHES = 4, 128
 
 def observables(case: Case) -> dict[str, int]:
     pk = case.packing
-    return {f"W lattice i={i}": pk.grain_index(i, pk.edge_columns(i)[0]) for i in (5, 10) if i <= case.N}
+    return {f"W lattice i={i}": pk.grain_index(i, pk.edge_column(i, "left")) for i in (5, 10) if i <= case.N}
 
 
 def hopsy_chains(case: Case, sweeps: int):

@@ -22,11 +22,12 @@ def observables(case: Case) -> dict[str, int]:
     pk = case.packing
     half = case.N // 2
     if case.p2 == 0:
-        left, right = pk.edge_columns(half)
+        left, right = pk.edge_column(half, "left"), pk.edge_column(half, "right")
+        bottom = (pk.edge_column(case.N, "left") + pk.edge_column(case.N, "right")) // 2
         return {f"edge i={half}": pk.grain_index(half, left),
                 f"centre i={half}": pk.grain_index(half, (left + right) // 2),
-                f"centre i={case.N}": pk.grain_index(case.N, sum(pk.edge_columns(case.N)) // 2)}
-    return {f"lattice i={i}": pk.grain_index(i, pk.edge_columns(i)[0]) for i in (5, 10) if i <= case.N}
+                f"centre i={case.N}": pk.grain_index(case.N, bottom)}
+    return {f"lattice i={i}": pk.grain_index(i, pk.edge_column(i, "left")) for i in (5, 10) if i <= case.N}
 
 
 # name: (sampler, options). hitandrun-local is issue 3's hit-and-run (wheels and every
@@ -113,9 +114,11 @@ def main(argv=None):
                 for row in m["rows"]:
                     if sampler == "metropolis":
                         reference[row["observable"]] = row["fom"]
-                    ratio = row["fom"] / reference[row["observable"]] if row["observable"] in reference else float("nan")
+                    base = reference.get(row["observable"])
+                    ratio = row["fom"] / base if base else float("nan")
                     label = f"({key}) N={case.N} P={case.P} p2={case.p2:g} F={case.F:g} {case.right_wall}"
-                    print(f"{label:<34} {sampler:<15} {m['setup']:7.1f} {m['us_per_sweep']:9.1f} {m['acceptance']:6.3f} {row['observable']:<13} "
+                    print(f"{label:<34} {sampler:<15} {m['setup']:7.1f} {m['us_per_sweep']:9.1f} "
+                          f"{m['acceptance']:6.3f} {row['observable']:<13} "
                           f"{row['G']:8.4f} {row['err']:8.4f} {row['tau']:8.1f} {row['between'] / row['within']:14.2f} "
                           f"{row['fom']:9.3g} {ratio:7.1f}", flush=True)
     return 0

@@ -12,8 +12,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 
 from hexresponse.case import Case
-from hexresponse.samplers import run_chain
-from hexresponse.samplers import hitandrun
+from hexresponse.samplers import directions, run_chain
 from hexresponse.statistics import converged, summarise
 
 CASE = Case.build(20, 1.0, 1.0, 10.0)
@@ -39,7 +38,7 @@ def main() -> int:
         us = 1e6 * sum(r.cpu_seconds for r in results) / sum(r.sweeps + r.burn_in for r in results)
         print(f"{name:<36} {rhat:8.3f} {ess:8.1f} {str((int(pk.layer_of[g]), int(pk.column_of[g]))):>18} {us:9.0f}",
               flush=True)
-    print(f"(dense boundary modes: 1/{hitandrun.BOUNDARY_FRACTION} of them per sweep)")
+    print(f"(dense boundary modes: 1/{directions.BOUNDARY_FRACTION} of them per sweep)")
     return 0
 
 

@@ -6,8 +6,14 @@ import pytest
 
 from conftest import mirror
 from hexresponse.case import Case
-from hexresponse.exact import (MAX_EXACT_DIMENSION, TooLargeForExact, centroid, exact_response,
-                               polytope_dimension, qmodel_rationals)
+from hexresponse.exact import (
+    MAX_EXACT_DIMENSION,
+    TooLargeForExact,
+    centroid,
+    exact_response,
+    polytope_dimension,
+    qmodel_rationals,
+)
 from hexresponse.geometry import Packing
 
 SPEC_TABLE = [
@@ -20,7 +26,7 @@ SPEC_TABLE = [
 
 
 def edge_row(packing, values, i):
-    left, right = packing.edge_columns(i)
+    left, right = packing.edge_column(i, "left"), packing.edge_column(i, "right")
     return [values[packing.grain_index(i, j)] for j in range(left, right + 1)]
 
 

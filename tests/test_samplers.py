@@ -73,20 +73,21 @@ def test_balance_is_kept_over_a_long_chain():
 @pytest.mark.parametrize("wall,N,p2,F", [("rigid", 3, 0.0, 1.0), ("rigid", 6, 1.0, 5.0), ("piston", 6, 1.0, 5.0)])
 def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_space(wall, N, p2, F):
     from hexresponse.feasibility import analyse
-    from hexresponse.samplers import hitandrun
+    from hexresponse.samplers import directions
     case = Case.build(N, 1.0, p2, F, right_wall=wall)
     hull = analyse(case.system)
     pos = np.flatnonzero(hull.positive)
     A = case.system.A[:, pos].toarray()
-    v = hitandrun.v_modes(case.system, hull.positive).toarray()
-    wheels = hitandrun.wheel_vectors(case.system)[:, pos].toarray()
-    wheels = wheels[np.abs(hitandrun.wheel_vectors(case.system)[:, np.flatnonzero(~hull.positive)]).sum(axis=1).A1 == 0]
+    v = directions.v_modes(case.system, hull.positive).toarray()
+    all_wheels = directions.wheel_vectors(case.system)
+    wheels = all_wheels[:, pos].toarray()
+    wheels = wheels[np.abs(all_wheels[:, np.flatnonzero(~hull.positive)]).sum(axis=1).A1 == 0]
     assert v.shape[0] > 0
     assert np.abs(A @ v.T).max() < 1e-9
     assert np.allclose(np.linalg.norm(v, axis=1), 1.0)
     null_dim = A.shape[1] - np.linalg.matrix_rank(A)
     assert np.linalg.matrix_rank(np.vstack([wheels, v])) == null_dim
-    patches = hitandrun.patch_modes(case.system, hull.positive).toarray()
+    patches = directions.patch_modes(case.system, hull.positive).toarray()
     assert patches.shape[0] > 0 and np.abs(A @ patches.T).max() < 1e-9
     if p2 > 0:  # under pressure wheels and patches alone span it too (at p2 = 0 they need the complement)
         assert np.linalg.matrix_rank(np.vstack([wheels, patches])) == null_dim
@@ -94,7 +95,7 @@ def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_spac
 
 @pytest.mark.parametrize("sampler", ["metropolis", "hitandrun"])
 def test_a_saved_setup_and_a_continued_pilot_give_the_same_chain_as_a_fresh_one(tmp_path, sampler):
-    from hexresponse.samplers.chains import load_setup, prepare, save_setup
+    from hexresponse.samplers import load_setup, prepare, save_setup
     case = Case.build(4, 1.0, 1.0, 3.0)
     save_setup(prepare(case, sampler), tmp_path / "setup.npz")
     setup = load_setup(case, tmp_path / "setup.npz")

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -23,7 +24,7 @@ class Case:
     right_wall: str = "rigid"
 
     @classmethod
-    def build(cls, N, p1, p2, F, P=None, right_wall="rigid", allow_zero_overload=False) -> "Case":
+    def build(cls, N, p1, p2, F, P=None, right_wall="rigid", allow_zero_overload=False) -> Case:
         label = f"case N={N}, P={P if P is not None else 'default'}, p1={p1}, p2={p2}, F={F}, right_wall={right_wall}"
         problems = []
         for name, value in (("N", N), ("P", P)):
@@ -52,19 +53,27 @@ class Case:
             raise CaseError(f"{label}: " + "; ".join(problems))
         return cls(int(N), int(P), float(p1), float(p2), float(F), right_wall)
 
-    @property
+    @classmethod
+    def from_attrs(cls, attrs) -> Case:
+        """The case a dataset or a job's parameters describe (keys N, P, p1, p2, F, right_wall)."""
+        return cls(int(attrs["N"]), int(attrs["P"]), float(attrs["p1"]), float(attrs["p2"]), float(attrs["F"]),
+                   str(attrs["right_wall"]))
+
+    # cached: a packing's tables and a system's sparse matrices are built once per case
+    # (cached_property writes the instance dict directly, so it works on a frozen dataclass)
+    @cached_property
     def packing(self) -> Packing:
         return Packing(self.N, self.P, self.right_wall)
 
-    @property
+    @cached_property
     def loads(self) -> Loads:
         return Loads(self.p1, self.p2, self.F)
 
-    @property
+    @cached_property
     def system(self) -> ForceSystem:
         return ForceSystem(self.packing, self.loads)
 
-    def unloaded(self) -> "Case":
+    def unloaded(self) -> Case:
         return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall)
 
     def describe(self) -> str:

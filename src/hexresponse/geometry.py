@@ -1,13 +1,19 @@
 """Geometry of the hexagonal packing: layers, rows, grain positions and contacts.
 
 Layer i = 0..N (0 on top) sits at y = -i*sqrt(3)/2. Even layers hold P grains at
-X = j, odd layers P-1 grains at X = j + 1/2 (SPEC section 1). Grains are numbered
-layer by layer, left to right; `grain_index(i, j)` and `layer_of`/`column_of` map
-between the two.
+X = j, odd layers P-1 grains at X = j + 1/2 (docs/model.md, "Geometry"). Grains are
+numbered layer by layer, left to right; `grain_index(i, j)` and `layer_of`/`column_of`
+map between the two.
+
+The load enters at (0, j0), X0 = j0. The two lattice directions from it, X = X0 -+ i/2
+(x = -+ z/2 in reduced coordinates x = (X - X0)/N, z = i/N), are the "edges" of the
+response; grains with |x| < z/2 are its "interior". This module is the one place that
+answers which grain lies on an edge, which grains are interior and which depths z are
+layers.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -21,6 +27,14 @@ FORCE_NAMES = {
     "F4": "right", "F5": "lower-left", "F6": "lower-right",
 }
 RIGHT_WALLS = ("rigid", "piston")
+SIDES = {"left": -1, "right": +1}   # the lattice directions X = X0 -+ i/2
+INTERIOR_MARGIN = 1e-9              # grains on an edge, |x| = z/2, are not interior
+
+
+def layer_at(z: float, N: int) -> int | None:
+    """The layer i with i/N = z, or None when depth z falls between layers of this N."""
+    i = z * N
+    return int(round(i)) if abs(i - round(i)) <= 1e-9 else None
 
 
 @dataclass(frozen=True)
@@ -30,7 +44,6 @@ class Packing:
     N: int
     P: int
     right_wall: str = "rigid"
-    _cache: dict = field(default_factory=dict, compare=False, repr=False, hash=False)
 
     def __post_init__(self):
         if self.N < 1:
@@ -172,7 +185,18 @@ class Packing:
     def from_grid(self, grid: np.ndarray) -> np.ndarray:
         return np.asarray(grid)[..., self.layer_of, self.column_of]
 
-    def edge_columns(self, i: int) -> tuple[int, int]:
-        """Columns of layer i on the left and right lattice directions X = X0 -+ i/2."""
-        shift = 0.5 * (i % 2)
-        return int(round(self.X0 - i / 2 - shift)), int(round(self.X0 + i / 2 - shift))
+    @cached_property
+    def interior(self) -> np.ndarray:
+        """Grains strictly inside the triangle below the load, |x| < z/2."""
+        return np.abs(self.x_reduced) < self.z_reduced / 2 - INTERIOR_MARGIN
+
+    def edge_column(self, i: int, side: str) -> int:
+        """Column of layer i on the lattice direction X = X0 -+ i/2 (side "left" or "right");
+        where that line has left the packing (P < 2N + 1), the row's end grain nearest to it."""
+        X = self.X0 + SIDES[side] * i / 2
+        column = int(round(X - 0.5 * (i % 2)))
+        return min(max(column, 0), self.row_length(i) - 1)
+
+    def edge_grains(self, side: str) -> np.ndarray:
+        """Grain index on the lattice direction `side` in layers 1..N."""
+        return np.array([self.grain_index(i, self.edge_column(i, side)) for i in range(1, self.N + 1)], np.int64)

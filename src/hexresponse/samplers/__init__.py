@@ -1,4 +1,12 @@
-"""Exact samplers of the uniform force ensemble, and one chain runner serving both."""
-from .chains import SAMPLERS, ChainResult, SamplerError, default_sampler, run_chain, sampling_problems
+"""Exact samplers of the uniform force ensemble, and one chain runner serving both.
 
-__all__ = ["SAMPLERS", "ChainResult", "SamplerError", "default_sampler", "run_chain", "sampling_problems"]
+Layout: `base` (the engine protocol, RNG seeding, errors), one module per engine with its
+numba kernel (`metropolis`, `hitandrun`), the hit-and-run directions (`directions`), a
+packing's stored setup (`setups`), and the runner (`chains`).
+"""
+from .base import SamplerError, SamplerInvariantError
+from .chains import SAMPLERS, ChainResult, default_sampler, run_chain, sampling_problems
+from .setups import Setup, load_setup, prepare, save_setup
+
+__all__ = ["SAMPLERS", "ChainResult", "SamplerError", "SamplerInvariantError", "Setup", "default_sampler",
+           "load_setup", "prepare", "run_chain", "sampling_problems", "save_setup"]

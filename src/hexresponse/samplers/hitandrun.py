@@ -1,250 +1,47 @@
-"""`hitandrun`: coordinate hit-and-run in force space over a local-plus-boundary basis.
+"""`hitandrun`: coordinate hit-and-run in force space over self-stress directions.
 
-Directions are self-stress states (A v = 0, zero on forces that vanish in every
-state):
-- wheels: around every grain with six grain neighbours, +1 on the six spokes and
-  -1 on the six rim contacts (each grain of the rim is then balanced);
-- patch modes: around every grain that lacks a wheel (top and bottom rows, walls), a
-  basis of the self-stresses supported within two contacts of it (wall and floor
-  reactions included); they mix the boundary region locally;
-- V modes: from every grain, +1 on the straight line of contacts down-left to the
-  floor and (about) -1 on the line down-right, closed by the row laterals, walls and
-  floor they reach. They move load between the two lattice directions in one step,
-  the slow mode of local moves (docs/performance.md);
-- complement modes: an orthonormal basis of what wheels and patch modes leave out of
-  the null space, computed once by sparse or dense linear algebra (none under pressure
-  in every packing measured: wheels and patches span it).
-A move picks a direction v, computes the exact chord {t : f + t v >= 0} from the
-non-zeros of v, and draws t uniformly on it. Each move leaves the uniform measure
-invariant and wheels, patches and complement span the affine hull, so the chain is
-exact for any right wall, pressure and overload; V modes only speed it up.
+A move picks a direction v (a self-stress from `directions`), computes the exact chord
+{t : f + t v >= 0} from the non-zeros of v, and draws t uniformly on it. Each move leaves
+the uniform measure on the polytope {f >= 0 : A f = b} invariant, and the directions
+span its affine hull, so the chain is exact for any right wall, pressure and overload.
+A sweep makes, per direction group, as many moves as the group has directions (the
+dense complement group fewer, see `DirectionSet.groups`), at random within the group.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numba
 import numpy as np
-import scipy.linalg
-import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..feasibility import Hull
-from ..forces import ForceSystem
+from ..case import Case
+from .base import BALANCE_TOLERANCE, accumulate_frozen
+from .directions import DirectionSet
 
 
-def wheel_vectors(system: ForceSystem) -> sp.csr_matrix:
-    """(n_wheels, n_vars) the wheel self-stresses of the packing."""
-    pk = system.packing
-    nb, slot = pk.neighbours, pk.contact_of_slot
-    lookup = {(int(a), int(b)): c for c, (a, b) in enumerate(pk.contacts)}
-    ring = (0, 1, 3, 5, 4, 2)  # F1, F2, F4, F6, F5, F3: neighbours in angular order
-    rows, cols, vals = [], [], []
-    n = 0
-    for g in range(pk.n_grains):
-        if (nb[g] < 0).any():
-            continue
-        for k in range(6):
-            rows.append(n); cols.append(int(slot[g, k])); vals.append(1.0)
-        for a, b in zip(ring, ring[1:] + ring[:1]):
-            u, v = int(nb[g, a]), int(nb[g, b])
-            rows.append(n); cols.append(lookup[(min(u, v), max(u, v))]); vals.append(-1.0)
-        n += 1
-    return sp.csr_matrix((vals, (rows, cols)), shape=(n, system.n_vars))
+class _Moves(NamedTuple):
+    """The directions in CSR form over the reduced variables, and the sweep's groups."""
+
+    indptr: np.ndarray       # (n_directions + 1,) int64
+    indices: np.ndarray      # (nnz,) int64, reduced variable of each non-zero
+    values: np.ndarray       # (nnz,) float64
+    group_start: np.ndarray  # (n_groups + 1,) int64, first direction of each group
+    group_moves: np.ndarray  # (n_groups,) int64, moves per sweep in each group
 
 
-def _line(pk, g: int, slot: int) -> tuple[list[int], int]:
-    """Contacts on the straight line from grain g through slot `slot`, and the grain it ends on."""
-    contacts, grain = [], g
-    while pk.contact_of_slot[grain, slot] >= 0:
-        contacts.append(int(pk.contact_of_slot[grain, slot]))
-        grain = int(pk.neighbours[grain, slot])
-    return contacts, grain
+class _LoadMap(NamedTuple):
+    """W = W_map f in CSR form: grain g's W is sum of values[p] f[indices[p]]."""
 
-
-def _row(system: ForceSystem, layer: int) -> list[int]:
-    """The lateral contacts of a layer and its right-wall reaction, if any."""
-    pk = system.packing
-    start = pk.row_start[layer]
-    row = [int(pk.contact_of_slot[start + j, 3]) for j in range(pk.row_length(layer) - 1)]
-    return row + ([system.wall_var(layer)] if system.n_wall else [])
-
-
-def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
-    """Wall and floor reaction variables acting on each grain."""
-    pk = system.packing
-    out: dict[int, list[int]] = {}
-    if system.n_wall:
-        for i in range(pk.N + 1):
-            out.setdefault(int(pk.row_start[i] + pk.row_length(i) - 1), []).append(system.wall_var(i))
-    for j in range(pk.row_length(pk.N)):
-        out.setdefault(int(pk.row_start[pk.N] + j), []).append(system.floor_var(j))
-    return out
-
-
-def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
-    """(n_modes, n_positive) self-stresses supported near each grain without a wheel.
-
-    The patch is every grain within `radius` contacts of it; the support, the contacts
-    between patch grains that can be positive and their wall and floor reactions; the
-    modes, an orthonormal basis of the null space of A on that support (a small dense SVD).
-    """
-    pk = system.packing
-    A = system.A.tocsc()
-    nb, slot = pk.neighbours, pk.contact_of_slot
-    reactions = _reactions_of_grain(system)
-    reduced = np.cumsum(positive) - 1
-    cols, vals = [], []
-    for g in np.flatnonzero((nb < 0).any(axis=1)):
-        patch, frontier = {int(g)}, {int(g)}
-        for _ in range(radius):
-            frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
-            patch |= frontier
-        support = {int(slot[a, k]) for a in patch for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in patch}
-        support.update(v for a in patch for v in reactions.get(a, []))
-        support = np.array(sorted(v for v in support if positive[v]))
-        if support.size == 0:
-            continue
-        sub = A[:, support]
-        rows = np.unique(sub.nonzero()[0])
-        for mode in scipy.linalg.null_space(sub[rows].toarray()).T:
-            keep = np.abs(mode) > 1e-12
-            cols.append(reduced[support[keep]])
-            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
-    return _stack_rows(cols, vals, int(positive.sum()))
-
-
-def _stack_rows(cols: list[np.ndarray], vals: list[np.ndarray], n_columns: int) -> sp.csr_matrix:
-    if not cols:
-        return sp.csr_matrix((0, n_columns))
-    rows = np.concatenate([np.full(len(c), n) for n, c in enumerate(cols)])
-    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(len(cols), n_columns))
-
-
-def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
-    """(n_modes, n_positive) unit self-stresses, one per grain where one exists.
-
-    The support is the two lines down from grain g (and from its right neighbour, where
-    a single V cannot close: the piston wall takes no extra force), the rows they start
-    and end on, the bottom row and the floor. The mode is the least-squares solution
-    with +1 on g's first down-left contact; kept only if it balances every grain.
-    """
-    pk = system.packing
-    A = system.A.tocsc()
-    floor = list(range(system.n_contacts + system.n_wall, system.n_vars))
-    reduced = np.cumsum(positive) - 1
-    cols, vals = [], []
-    for g in range(pk.n_grains):
-        lead, _ = _line(pk, g, 4)
-        if not lead or not positive[lead[0]]:
-            continue
-        right = int(pk.neighbours[g, 3])
-        for apexes in [[g]] + ([[g, right]] if right >= 0 else []):
-            support = set(floor) | set(_row(system, pk.N))
-            for apex in apexes:
-                support.update(_row(system, int(pk.layer_of[apex])))
-                for slot in (4, 5):
-                    line, end = _line(pk, apex, slot)
-                    support.update(line)
-                    support.update(_row(system, int(pk.layer_of[end])))
-            support.discard(lead[0])
-            support = np.array(sorted(v for v in support if positive[v]))
-            sub = A[:, support]
-            rhs = -A[:, lead[0]].toarray().ravel()
-            x = spla.lsqr(sub, rhs, atol=1e-15, btol=1e-15, iter_lim=20 * len(support))[0]
-            if np.abs(sub @ x - rhs).max() > 1e-10:
-                continue
-            mode = np.concatenate([[1.0], x])
-            keep = np.abs(mode) > 1e-12
-            idx = reduced[np.concatenate([[lead[0]], support])][keep]
-            cols.append(idx)
-            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
-            break
-    return _stack_rows(cols, vals, int(positive.sum()))
-
-
-BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
-DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
-
-
-def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
-    """Orthonormal basis of {v : A v = 0, v orthogonal to every wheel}, as columns.
-
-    Small systems: dense SVDs. Large ones: these are the zero modes of the sparse
-    positive semi-definite M = A^T A + Wh^T Wh, found by shift-invert Lanczos; the gap
-    above zero is ~1e-3 at N = 40, so they come out at machine precision.
-    """
-    n = A.shape[1]
-    if n <= DENSE_LIMIT:
-        null = scipy.linalg.null_space(A.toarray())
-        if wheels.shape[0] == 0:
-            return null
-        return null @ scipy.linalg.null_space((null.T @ wheels.T.toarray()).T)
-    M = (A.T @ A + wheels.T @ wheels).tocsc()
-    k = min(n - 2, 64)
-    while True:
-        # a fixed start vector keeps the basis bit-identical between runs, and a wide Krylov
-        # space keeps ARPACK from missing members of the (highly degenerate) zero cluster
-        start = np.random.default_rng(0).standard_normal(n)
-        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14, v0=start,
-                                     ncv=min(n, 4 * k))
-        zero = np.abs(values) < 1e-9
-        if zero.sum() <= k - 8 or k == n - 2:  # a margin of non-zero ones: the cluster is complete
-            break
-        k = min(n - 2, 2 * k)
-    modes = vectors[:, zero]
-    if modes.shape[1]:
-        assert abs(A @ modes).max() < 1e-11 and (wheels.shape[0] == 0 or abs(wheels @ modes).max() < 1e-11)
-    return modes
-
-
-@dataclass
-class DirectionSet:
-    """Move directions in the reduced variables (forces that can be positive)."""
-
-    indptr: np.ndarray
-    indices: np.ndarray
-    values: np.ndarray
-    n_wheels: int
-    n_patch: int
-    n_v: int
-    n_boundary: int
-
-    def groups(self) -> tuple[np.ndarray, np.ndarray]:
-        """Group bounds and moves per sweep: each direction once on average, but only
-        1/BOUNDARY_FRACTION of the dense boundary modes when V modes do the global mixing."""
-        sizes = [self.n_wheels, self.n_patch, self.n_v, self.n_boundary]
-        moves = sizes[:3] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
-        return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
-
-
-def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True) -> DirectionSet:
-    """Wheels, patch modes, V modes and the dense complement; without patch modes the
-    complement is issue 3's dense boundary basis (the `hitandrun-local` benchmark)."""
-    system = hull.system
-    pos = np.flatnonzero(hull.positive)
-    A_sparse = system.A[:, pos].tocsr()
-    wheels = wheel_vectors(system)
-    keep = np.asarray(abs(wheels[:, ~hull.positive]).sum(axis=1)).ravel() == 0
-    wheels = wheels[keep][:, pos]
-    patches = patch_modes(system, hull.positive) if with_local_modes else sp.csr_matrix((0, len(pos)))
-    v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
-    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9)):
-        if modes.shape[0]:
-            residual = abs(A_sparse @ modes.T).max()
-            assert residual < tol, f"{name} is not a self-stress: {residual}"
-    boundary = boundary_modes(A_sparse, wheels)
-    boundary[np.abs(boundary) < 1e-13] = 0.0
-    all_dirs = sp.vstack([wheels, patches, v, sp.csr_matrix(boundary.T)]).tocsr()
-    all_dirs.sort_indices()
-    return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
-                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(boundary.shape[1]))
+    indptr: np.ndarray   # (n_grains + 1,) int64
+    indices: np.ndarray  # (nnz,) int64
+    values: np.ndarray   # (nnz,) float64
 
 
 @numba.njit(cache=True)
-def _chord_move(d, f, indptr, indices, values):
+def _chord_move(d, f, moves):
     """Move f uniformly along the chord through f in direction d; returns the chord length."""
+    indptr, indices, values = moves.indptr, moves.indices, moves.values
     lo = -np.inf
     hi = np.inf
     for p in range(indptr[d], indptr[d + 1]):
@@ -269,10 +66,12 @@ def _chord_move(d, f, indptr, indices, values):
 
 
 @numba.njit(cache=True)
-def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, group_start, group_moves,
-               W_indptr, W_indices, W_values, batch_sum, sum_sq, counts):
-    """n_sweeps sweeps; a sweep makes group_moves[k] moves along random directions of
-    group k, directions group_start[k] <= d < group_start[k + 1]."""
+def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts):
+    """n_sweeps sweeps of f (n_reduced,) in place. counts (2,): [moves with a chord, moves without].
+    If batch_size > 0, W of sweep s is added to batch_sum[s // batch_size] (rows, n_grains) and
+    W^2 to sum_sq (n_grains,)."""
+    group_start, group_moves = moves.group_start, moves.group_moves
+    W_indptr, W_indices, W_values = load_map.indptr, load_map.indices, load_map.values
     n_grains = W_indptr.shape[0] - 1
     for sweep in range(n_sweeps):
         for k in range(group_moves.shape[0]):
@@ -280,7 +79,7 @@ def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, group_start, gr
             if size == 0:
                 continue
             for _ in range(group_moves[k]):
-                if _chord_move(group_start[k] + np.random.randint(size), f, indptr, indices, values) > 0.0:
+                if _chord_move(group_start[k] + np.random.randint(size), f, moves) > 0.0:
                     counts[0] += 1
                 else:
                     counts[1] += 1
@@ -292,3 +91,56 @@ def run_sweeps(n_sweeps, batch_size, f, indptr, indices, values, group_start, gr
                     w += W_values[p] * f[W_indices[p]]
                 batch_sum[b, g] += w
                 sum_sq[g] += w * w
+
+
+class HitAndRunEngine:
+    """One hit-and-run chain over the forces that can be positive (the hull's support)."""
+
+    def __init__(self, case: Case, setup, start: np.ndarray):
+        system = case.system
+        hull, directions = setup.hull, setup.directions
+        self.pos = np.flatnonzero(hull.positive)
+        self.directions: DirectionSet = directions
+        group_start, group_moves = directions.groups()
+        self.moves = _Moves(directions.indptr, directions.indices, directions.values, group_start, group_moves)
+        self.f = np.clip(start[self.pos], 0.0, None)
+        self.n_vars = system.n_vars
+        self.A = system.A[:, self.pos].tocsr()
+        self.b = system.b
+        W_map = system.W_map[:, self.pos].tocsr()
+        W_map.sort_indices()
+        self.W_map = W_map
+        self.load_map = _LoadMap(W_map.indptr.astype(np.int64), W_map.indices.astype(np.int64), W_map.data)
+        self.scale = max(case.p1, case.p2, case.F)
+        self.counts = np.zeros(2, np.int64)
+        self.max_drift = 0.0
+        nnz = np.diff(directions.indptr)
+        mean_nnz = [nnz[a:b].mean() if b > a else 0.0 for a, b in zip(group_start, group_start[1:])]
+        self.work_per_sweep = int(group_moves @ mean_nnz) + self.W_map.nnz
+
+    def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
+        if self.directions.n_directions == 0:
+            accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
+            return
+        _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts)
+        residual = self.A @ self.f - self.b
+        drift = float(np.abs(residual).max())
+        self.max_drift = max(self.max_drift, drift)
+        if drift > BALANCE_TOLERANCE * self.scale:
+            # pull back onto the affine hull; round-off only, so the correction is tiny
+            self.f -= spla.lsqr(self.A, residual, atol=1e-15, btol=1e-15)[0]
+            np.clip(self.f, 0.0, None, out=self.f)
+
+    def tally(self):
+        return int(self.counts[0]), int(self.counts[1]), 0
+
+    def state(self):
+        full = np.zeros(self.n_vars)
+        full[self.pos] = self.f
+        return full
+
+    @property
+    def extra(self):
+        d = self.directions
+        return {"n_wheels": d.n_wheels, "n_patch_modes": d.n_patch, "n_v_modes": d.n_v,
+                "n_complement_modes": d.n_boundary}

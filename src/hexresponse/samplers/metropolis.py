@@ -4,24 +4,62 @@ A move picks a movable grain at random and draws its q uniformly on [0, 1]. The 
 W in the downward cone below it and the lateral forces of every affected row are
 recomputed; the move is rejected if any lateral force (wall reactions included) is
 negative, and otherwise accepted with probability min(1, prod W'/prod W) over the
-movable grains (the Jacobian of the paper's Eq. (6)).
+movable grains (the Jacobian of the uniform measure in q, docs/model.md).
 
 Movable grains: q not fixed by geometry (even-row ends, layer N) and W > 0. With
 p2 = 0, grains outside the loaded triangle carry nothing, have no q, and never move.
+With p2 = 0 and F/p1 <= sqrt3/2 no lateral force can turn negative (docs/model.md,
+"q-model regime"), so the kernel skips the lateral checks there and verifies the bound
+at every refresh.
 """
 from __future__ import annotations
+
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from ..qcoords import TWO_OVER_SQRT3, forward_pass
+from ..case import Case
+from ..geometry import SQRT3
+from ..qcoords import TWO_OVER_SQRT3, QMap, forward_pass
+from .base import BALANCE_TOLERANCE, SamplerError, SamplerInvariantError, accumulate_frozen
 
 REFRESH_TOLERANCE = 1e-9
 
 
-@numba.njit(cache=True)
-def seed_generator(seed):
-    np.random.seed(seed)
+class _State(NamedTuple):
+    """The chain's state, updated in place."""
+
+    q: np.ndarray        # (n_grains,) fraction of W sent down-left
+    W: np.ndarray        # (n_grains,) vertical load passed down
+    lateral: np.ndarray  # (n_grains + N + 1,) row laterals, qcoords layout
+    counts: np.ndarray   # (4,) int64, see _run_sweeps
+
+
+class _Tables(NamedTuple):
+    """The packing and loads, read only."""
+
+    top_load: np.ndarray     # (P,) W_ext of the top row
+    p1: float
+    row_start: np.ndarray    # (N + 2,) int64
+    upper_left: np.ndarray   # (n_grains,) int64 grain behind F1, or -1
+    upper_right: np.ndarray  # (n_grains,) int64 grain behind F2, or -1
+    layer_of: np.ndarray     # (n_grains,) int64
+    column_of: np.ndarray    # (n_grains,) int64
+    is_movable: np.ndarray   # (n_grains,) bool
+    movable: np.ndarray      # (n_movable,) int64 grain indices
+    check_laterals: bool
+
+
+class _Scratch(NamedTuple):
+    """Work arrays, contents meaningless between calls (W_new mirrors W between moves)."""
+
+    W_check: np.ndarray        # (n_grains,)
+    lateral_check: np.ndarray  # like lateral
+    W_new: np.ndarray          # (n_grains,)
+    row_lo: np.ndarray         # (N + 1,) int64, first column of the cone in each row
+    row_hi: np.ndarray         # (N + 1,) int64, last column
+    row_shift: np.ndarray      # (N + 1,) lateral shift right of the cone
 
 
 @numba.njit(cache=True)
@@ -34,14 +72,18 @@ def _restore(row_start, row_lo, row_hi, i, last, W, W_new):
 
 
 @numba.njit(cache=True)
-def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left, upper_right,
-                     layer_of, column_of, W_new, row_lo, row_hi, row_shift, check_laterals):
+def _metropolis_move(g, q_new, state, tables, scratch):
     """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection.
 
     W_new equals W outside a move, so trial loads need no test of which row they are in.
     With check_laterals False (p2 = 0 and F/p1 <= sqrt3/2, where no lateral can turn
     negative) the laterals are neither checked nor kept; the caller recomputes them.
     """
+    q, W, lateral = state.q, state.W, state.lateral
+    is_movable, row_start = tables.is_movable, tables.row_start
+    upper_left, upper_right = tables.upper_left, tables.upper_right
+    layer_of, column_of, check_laterals = tables.layer_of, tables.column_of, tables.check_laterals
+    W_new, row_lo, row_hi, row_shift = scratch.W_new, scratch.row_lo, scratch.row_hi, scratch.row_shift
     n_layers = row_start.shape[0] - 1
     i = layer_of[g]
     k = column_of[g]
@@ -147,24 +189,25 @@ def _metropolis_move(g, q_new, q, W, lateral, is_movable, row_start, upper_left,
 
 
 @numba.njit(cache=True)
-def run_sweeps(n_sweeps, batch_size, q, W, lateral, movable, is_movable, top_load, p1,
-               row_start, upper_left, upper_right, layer_of, column_of, check_laterals,
-               batch_sum, sum_sq, counts, W_check, lateral_check, W_new, row_lo, row_hi, row_shift):
-    """n_sweeps sweeps of len(movable) proposals; accumulates W per batch into batch_sum.
+def _run_sweeps(n_sweeps, batch_size, state, tables, scratch, batch_sum, sum_sq):
+    """n_sweeps sweeps of len(movable) proposals; if batch_size > 0, W of sweep s is added to
+    batch_sum[s // batch_size] (rows, n_grains) and W^2 to sum_sq (n_grains,).
 
-    counts: [accepted, lateral rejections, Metropolis rejections, negative laterals found at
-    a refresh while checks were skipped (must stay 0)]. Returns the largest
-    drift found when loads are recomputed from scratch (once per batch).
+    state.counts: [accepted, lateral rejections, Metropolis rejections, negative laterals found
+    at a refresh while checks were skipped (must stay 0)]. Returns the largest drift found
+    when loads are recomputed from scratch (once per batch).
     """
+    q, W, lateral, counts = state.q, state.W, state.lateral, state.counts
+    movable, top_load, p1, row_start = tables.movable, tables.top_load, tables.p1, tables.row_start
+    upper_left, upper_right, check_laterals = tables.upper_left, tables.upper_right, tables.check_laterals
+    W_check, lateral_check, W_new = scratch.W_check, scratch.lateral_check, scratch.W_new
     n_move = movable.shape[0]
     worst = 0.0
     W_new[:] = W
     for sweep in range(n_sweeps):
         for _ in range(n_move):
             g = movable[np.random.randint(n_move)]
-            outcome = _metropolis_move(g, np.random.random(), q, W, lateral, is_movable, row_start,
-                                       upper_left, upper_right, layer_of, column_of,
-                                       W_new, row_lo, row_hi, row_shift, check_laterals)
+            outcome = _metropolis_move(g, np.random.random(), state, tables, scratch)
             counts[outcome] += 1
         if batch_size > 0:
             b = sweep // batch_size
@@ -186,3 +229,50 @@ def run_sweeps(n_sweeps, batch_size, q, W, lateral, movable, is_movable, top_loa
     if not check_laterals:  # the laterals were not kept: recompute them for the caller
         forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W_check, lateral)
     return worst
+
+
+class MetropolisEngine:
+    """One chain of the paper's Metropolis, started from a full force vector."""
+
+    def __init__(self, case: Case, setup, start: np.ndarray):
+        if case.right_wall != "rigid":
+            raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
+                               "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
+        pk = case.packing
+        self.qmap = qmap = QMap(case.system)
+        q = qmap.q_of(start)
+        W, lateral = qmap.loads_and_laterals(q)
+        scale = max(case.p1, case.p2, case.F)
+        is_movable = np.isnan(qmap.q_fixed) & (W > 1e-12 * scale)
+        movable = np.flatnonzero(is_movable).astype(np.int64)
+        # p2 = 0 and F/p1 <= sqrt3/2: the q are free on [0, 1], so no lateral is checked;
+        # every refresh verifies it
+        check_laterals = not (case.p2 == 0 and case.F <= SQRT3 / 2 * case.p1)
+        self.state_arrays = _State(q, W, lateral, np.zeros(4, np.int64))
+        self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, qmap.upper_right,
+                              pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), is_movable, movable,
+                              check_laterals)
+        n, n_lat = pk.n_grains, len(lateral)
+        self.scratch = _Scratch(np.empty(n), np.empty(n_lat), np.empty(n), np.zeros(pk.N + 1, np.int64),
+                                np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
+        self.case = case
+        self.max_drift = 0.0
+        self.work_per_sweep = movable.size * pk.N
+        self.extra = {}
+
+    def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
+        s = self.state_arrays
+        if self.tables.movable.size == 0:
+            accumulate_frozen(s.W, n_sweeps, batch_size, batch_sum, sum_sq)
+            return
+        drift = _run_sweeps(n_sweeps, batch_size, s, self.tables, self.scratch, batch_sum, sum_sq)
+        self.max_drift = max(self.max_drift, drift)
+        if s.lateral.min() < -BALANCE_TOLERANCE or s.counts[3]:
+            raise SamplerInvariantError(f"metropolis: a lateral force went negative in {self.case.describe()}")
+
+    def tally(self):
+        counts = self.state_arrays.counts
+        return int(counts[0]), int(counts[1] + counts[2]), int(counts[1])
+
+    def state(self):
+        return self.qmap.forces(self.state_arrays.q)

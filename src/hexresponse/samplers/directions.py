@@ -1,0 +1,247 @@
+"""The move directions of the hit-and-run sampler: self-stresses of the packing.
+
+A self-stress v changes contact forces without unbalancing any grain (A v = 0), and is
+zero on every force that vanishes in every state. Four kinds, in the order a sweep uses them:
+- wheels: around every grain with six grain neighbours, +1 on the six spokes and
+  -1 on the six rim contacts (each grain of the rim is then balanced);
+- patch modes: around every grain that lacks a wheel (top and bottom rows, walls), a
+  basis of the self-stresses supported within two contacts of it (wall and floor
+  reactions included); they mix the boundary region locally;
+- V modes: from every grain, +1 on the straight line of contacts down-left to the
+  floor and (about) -1 on the line down-right, closed by the row laterals, walls and
+  floor they reach. They move load between the two lattice directions in one step,
+  the slow mode of local moves (docs/performance.md);
+- complement modes: an orthonormal basis of what wheels and patch modes leave out of
+  the null space, computed once by sparse or dense linear algebra (none under pressure
+  in every packing measured: wheels and patches span it).
+Wheels, patches and the complement span the null space, which makes the sampler exact;
+V modes only speed it up. Built once per packing (about a minute at N = 40) and stored
+by `setups`.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from ..feasibility import Hull
+from ..forces import ForceSystem
+from .base import SamplerInvariantError
+
+
+def wheel_vectors(system: ForceSystem) -> sp.csr_matrix:
+    """(n_wheels, n_vars) the wheel self-stresses of the packing."""
+    pk = system.packing
+    nb, slot = pk.neighbours, pk.contact_of_slot
+    lookup = {(int(a), int(b)): c for c, (a, b) in enumerate(pk.contacts)}
+    ring = (0, 1, 3, 5, 4, 2)  # F1, F2, F4, F6, F5, F3: neighbours in angular order
+    rows, cols, vals = [], [], []
+    n = 0
+    for g in range(pk.n_grains):
+        if (nb[g] < 0).any():
+            continue
+        spokes = [int(slot[g, k]) for k in range(6)]
+        rim = [lookup[(min(u, v), max(u, v))] for u, v in
+               ((int(nb[g, a]), int(nb[g, b])) for a, b in zip(ring, ring[1:] + ring[:1]))]
+        rows += [n] * 12
+        cols += spokes + rim
+        vals += [1.0] * 6 + [-1.0] * 6
+        n += 1
+    return sp.csr_matrix((vals, (rows, cols)), shape=(n, system.n_vars))
+
+
+def _line(pk, g: int, slot: int) -> tuple[list[int], int]:
+    """Contacts on the straight line from grain g through slot `slot`, and the grain it ends on."""
+    contacts, grain = [], g
+    while pk.contact_of_slot[grain, slot] >= 0:
+        contacts.append(int(pk.contact_of_slot[grain, slot]))
+        grain = int(pk.neighbours[grain, slot])
+    return contacts, grain
+
+
+def _row(system: ForceSystem, layer: int) -> list[int]:
+    """The lateral contacts of a layer and its right-wall reaction, if any."""
+    pk = system.packing
+    start = pk.row_start[layer]
+    row = [int(pk.contact_of_slot[start + j, 3]) for j in range(pk.row_length(layer) - 1)]
+    return row + ([system.wall_var(layer)] if system.n_wall else [])
+
+
+def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
+    """Wall and floor reaction variables acting on each grain."""
+    pk = system.packing
+    out: dict[int, list[int]] = {}
+    if system.n_wall:
+        for i in range(pk.N + 1):
+            out.setdefault(int(pk.row_start[i] + pk.row_length(i) - 1), []).append(system.wall_var(i))
+    for j in range(pk.row_length(pk.N)):
+        out.setdefault(int(pk.row_start[pk.N] + j), []).append(system.floor_var(j))
+    return out
+
+
+def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
+    """(n_modes, n_positive) self-stresses supported near each grain without a wheel.
+
+    The patch is every grain within `radius` contacts of it; the support, the contacts
+    between patch grains that can be positive and their wall and floor reactions; the
+    modes, an orthonormal basis of the null space of A on that support (a small dense SVD).
+    """
+    pk = system.packing
+    A = system.A.tocsc()
+    nb, slot = pk.neighbours, pk.contact_of_slot
+    reactions = _reactions_of_grain(system)
+    reduced = np.cumsum(positive) - 1
+    cols, vals = [], []
+    for g in np.flatnonzero((nb < 0).any(axis=1)):
+        patch, frontier = {int(g)}, {int(g)}
+        for _ in range(radius):
+            frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
+            patch |= frontier
+        support = {int(slot[a, k]) for a in patch for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in patch}
+        support.update(v for a in patch for v in reactions.get(a, []))
+        support = np.array(sorted(v for v in support if positive[v]))
+        if support.size == 0:
+            continue
+        sub = A[:, support]
+        rows = np.unique(sub.nonzero()[0])
+        for mode in scipy.linalg.null_space(sub[rows].toarray()).T:
+            keep = np.abs(mode) > 1e-12
+            cols.append(reduced[support[keep]])
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+    return _stack_rows(cols, vals, int(positive.sum()))
+
+
+def _stack_rows(cols: list[np.ndarray], vals: list[np.ndarray], n_columns: int) -> sp.csr_matrix:
+    if not cols:
+        return sp.csr_matrix((0, n_columns))
+    rows = np.concatenate([np.full(len(c), n) for n, c in enumerate(cols)])
+    return sp.csr_matrix((np.concatenate(vals), (rows, np.concatenate(cols))), shape=(len(cols), n_columns))
+
+
+def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
+    """(n_modes, n_positive) unit self-stresses, one per grain where one exists.
+
+    The support is the two lines down from grain g (and from its right neighbour, where
+    a single V cannot close: the piston wall takes no extra force), the rows they start
+    and end on, the bottom row and the floor. The mode is the least-squares solution
+    with +1 on g's first down-left contact; kept only if it balances every grain.
+    """
+    pk = system.packing
+    A = system.A.tocsc()
+    floor = list(range(system.n_contacts + system.n_wall, system.n_vars))
+    reduced = np.cumsum(positive) - 1
+    cols, vals = [], []
+    for g in range(pk.n_grains):
+        lead, _ = _line(pk, g, 4)
+        if not lead or not positive[lead[0]]:
+            continue
+        right = int(pk.neighbours[g, 3])
+        for apexes in [[g]] + ([[g, right]] if right >= 0 else []):
+            support = set(floor) | set(_row(system, pk.N))
+            for apex in apexes:
+                support.update(_row(system, int(pk.layer_of[apex])))
+                for slot in (4, 5):
+                    line, end = _line(pk, apex, slot)
+                    support.update(line)
+                    support.update(_row(system, int(pk.layer_of[end])))
+            support.discard(lead[0])
+            support = np.array(sorted(v for v in support if positive[v]))
+            sub = A[:, support]
+            rhs = -A[:, lead[0]].toarray().ravel()
+            x = spla.lsqr(sub, rhs, atol=1e-15, btol=1e-15, iter_lim=20 * len(support))[0]
+            if np.abs(sub @ x - rhs).max() > 1e-10:
+                continue
+            mode = np.concatenate([[1.0], x])
+            keep = np.abs(mode) > 1e-12
+            idx = reduced[np.concatenate([[lead[0]], support])][keep]
+            cols.append(idx)
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+            break
+    return _stack_rows(cols, vals, int(positive.sum()))
+
+
+BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
+DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
+
+
+def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
+    """Orthonormal basis of {v : A v = 0, v orthogonal to every wheel}, as columns.
+
+    Small systems: dense SVDs. Large ones: these are the zero modes of the sparse
+    positive semi-definite M = A^T A + Wh^T Wh, found by shift-invert Lanczos; the gap
+    above zero is ~1e-3 at N = 40, so they come out at machine precision.
+    """
+    n = A.shape[1]
+    if n <= DENSE_LIMIT:
+        null = scipy.linalg.null_space(A.toarray())
+        if wheels.shape[0] == 0:
+            return null
+        return null @ scipy.linalg.null_space((null.T @ wheels.T.toarray()).T)
+    M = (A.T @ A + wheels.T @ wheels).tocsc()
+    k = min(n - 2, 64)
+    while True:
+        # a fixed start vector keeps the basis bit-identical between runs, and a wide Krylov
+        # space keeps ARPACK from missing members of the (highly degenerate) zero cluster
+        start = np.random.default_rng(0).standard_normal(n)
+        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14, v0=start,
+                                     ncv=min(n, 4 * k))
+        zero = np.abs(values) < 1e-9
+        if zero.sum() <= k - 8 or k == n - 2:  # a margin of non-zero ones: the cluster is complete
+            break
+        k = min(n - 2, 2 * k)
+    modes = vectors[:, zero]
+    if modes.shape[1] and (abs(A @ modes).max() >= 1e-11 or (wheels.shape[0] and abs(wheels @ modes).max() >= 1e-11)):
+        raise SamplerInvariantError("boundary modes from Lanczos are not self-stresses orthogonal to the wheels")
+    return modes
+
+
+@dataclass
+class DirectionSet:
+    """Move directions in the reduced variables (forces that can be positive)."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    values: np.ndarray
+    n_wheels: int
+    n_patch: int
+    n_v: int
+    n_boundary: int
+
+    @property
+    def n_directions(self) -> int:
+        return self.n_wheels + self.n_patch + self.n_v + self.n_boundary
+
+    def groups(self) -> tuple[np.ndarray, np.ndarray]:
+        """Group bounds and moves per sweep: each direction once on average, but only
+        1/BOUNDARY_FRACTION of the dense boundary modes when V modes do the global mixing."""
+        sizes = [self.n_wheels, self.n_patch, self.n_v, self.n_boundary]
+        moves = sizes[:3] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
+        return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
+
+
+def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True) -> DirectionSet:
+    """Wheels, patch modes, V modes and the dense complement; without patch modes the
+    complement is the whole dense boundary basis (the `hitandrun-local` benchmark variant)."""
+    system = hull.system
+    pos = np.flatnonzero(hull.positive)
+    A_sparse = system.A[:, pos].tocsr()
+    wheels = wheel_vectors(system)
+    keep = np.asarray(abs(wheels[:, ~hull.positive]).sum(axis=1)).ravel() == 0
+    wheels = wheels[keep][:, pos]
+    patches = patch_modes(system, hull.positive) if with_local_modes else sp.csr_matrix((0, len(pos)))
+    v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
+    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9)):
+        if modes.shape[0]:
+            residual = abs(A_sparse @ modes.T).max()
+            if not residual < tol:
+                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+    boundary = boundary_modes(A_sparse, wheels)
+    boundary[np.abs(boundary) < 1e-13] = 0.0
+    all_dirs = sp.vstack([wheels, patches, v, sp.csr_matrix(boundary.T)]).tocsr()
+    all_dirs.sort_indices()
+    return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
+                        all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
+                        int(v.shape[0]), int(boundary.shape[1]))

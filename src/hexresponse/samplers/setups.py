@@ -1,0 +1,55 @@
+"""A packing's setup: what every chain of it needs before its first sweep, computed once
+(the LP's hull and, for hit-and-run, the direction set) and stored as numpy .npz."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..case import Case
+from ..feasibility import Hull, analyse
+from ..io import atomic_file
+from .base import SamplerError
+from .directions import DirectionSet, direction_set
+
+
+@dataclass
+class Setup:
+    """The LP's hull and, for hitandrun, the direction set (about a minute at N = 40 under pressure)."""
+
+    hull: Hull
+    directions: DirectionSet | None = None
+
+
+def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
+    """The setup of `case` for `sampler`. `options` choose the hit-and-run directions
+    (with_v_modes, with_local_modes): the benchmarks use them to measure each kind's gain."""
+    hull = analyse(case.system)
+    directions = None
+    if sampler == "hitandrun":
+        options = options or {}
+        directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True))
+    return Setup(hull, directions)
+
+
+def save_setup(setup: Setup, path) -> None:
+    """Write the setup atomically."""
+    arrays = {"positive": setup.hull.positive, "interior": setup.hull.interior, "margin": setup.hull.margin}
+    d = setup.directions
+    if d is not None:
+        arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
+                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary]))
+    with atomic_file(path, suffix=".npz") as tmp:
+        np.savez(tmp, **arrays)
+
+
+def load_setup(case: Case, path) -> Setup:
+    """Read a setup written by `save_setup`; SamplerError if it belongs to another packing."""
+    with np.load(path) as z:
+        hull = Hull(case.system, z["positive"], z["interior"], float(z["margin"]))
+        directions = None
+        if "groups" in z:
+            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]))
+    if hull.positive.shape != (case.system.n_vars,):
+        raise SamplerError(f"{case.describe()}: the setup file {path} belongs to another packing")
+    return Setup(hull, directions)
