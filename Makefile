@@ -1,11 +1,11 @@
 # Two entry points on a fresh machine (see README):
 #   make figures   install, then regenerate every figure of the paper grid (snakemake -j2)
-#   make test      install, then run the tests and the reduced CI grid
+#   make test      install, then lint, run the tests and the reduced CI grid
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures test pytest ci-grid bench-hopsy
+.PHONY: install figures test lint pytest ci-grid bench-hopsy
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -18,6 +18,9 @@ install: $(STAMP)
 figures: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
 
+lint: $(STAMP)
+	$(VENV)/bin/ruff check .
+
 pytest: $(STAMP)
 	$(PY) -m pytest
 
@@ -27,7 +30,7 @@ ci-grid: $(STAMP)
 	@# a second run must find nothing to do
 	$(VENV)/bin/snakemake -n --workflow-profile profiles/default --configfile config/ci.yaml 2>&1 | grep -q "Nothing to be done"
 
-test: pytest ci-grid
+test: lint pytest ci-grid
 
 # The outside peer for benchmarks/bench_hopsy.py, in a venv of its own so the
 # project's lock stays free of hopsy and its dependencies (run by hand, never in CI).

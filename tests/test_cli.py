@@ -1,5 +1,4 @@
 """The command line: datasets, clear refusals with exit status 2, no partial files."""
-import os
 import signal
 import subprocess
 import sys

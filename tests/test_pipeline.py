@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hexresponse.pipeline import ConfigError, baselines, figure_groups, runs_from_config
+from hexresponse.grid import ChainSpec, ConfigError, Run, baselines, figure_groups, runs_from_config
 
 ROOT = Path(__file__).resolve().parents[1]
 CI = yaml.safe_load((ROOT / "config" / "ci.yaml").read_text())
@@ -21,19 +21,21 @@ def with_case(case: dict, config=CI) -> dict:
 
 
 @pytest.mark.parametrize("case,problem", [
-    ({"N": 6, "p1": 1, "p2": 0}, "missing key(s) F"),
-    ({"N": 6.5, "p1": 1, "p2": 0, "F": 1}, "N must be an integer"),
-    ({"N": 6, "p1": "one", "p2": 0, "F": 1}, "p1 must be a number"),
+    ({"N": 6, "p1": 1, "p2": 0}, "'F' is a required property"),
+    ({"N": 6.5, "p1": 1, "p2": 0, "F": 1}, "key N: 6.5 is not of type 'integer'"),
+    ({"N": 6, "p1": "one", "p2": 0, "F": 1}, "key p1: 'one' is not of type 'number'"),
     ({"N": 6, "P": 12, "p1": 1, "p2": 0, "F": 1}, "P must be odd"),
-    ({"N": 6, "p1": -1, "p2": 0, "F": 1}, "pressures must be >= 0"),
+    ({"N": 6, "p1": -1, "p2": 0, "F": 1}, "key p1: -1 is less than the minimum of 0"),
+    ({"N": 6, "p1": float("nan"), "p2": 0, "F": 1}, "p1 must be finite"),
     ({"N": 2, "P": 3, "p1": 0.1, "p2": 0, "F": 10}, "infeasible"),
     ({"N": 6, "p1": 0, "p2": 1, "F": 1}, "infeasible"),
     ({"N": 6, "p1": 1, "p2": 0, "F": 1, "right_wall": "piston", "sampler": "metropolis"}, "rigid wall only"),
-    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "colour": "red"}, "unknown key(s) colour"),
-    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_abs_err": -0.1}, "target_abs_err must be a positive number"),
-    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_rel_err": "3%"}, "target_rel_err must be a positive number"),
-    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "max_sweeps": 10}, "needs max_sweeps"),
-    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "burn_in": 8}, "burn_in must be >= 32"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "colour": "red"}, "('colour' was unexpected)"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_abs_err": -0.1}, "key target_abs_err: -0.1 is less than or equal"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "target_rel_err": "3%"}, "key target_rel_err: '3%' is not of type"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "max_sweeps": 100}, "needs max_sweeps"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "burn_in": 8}, "key burn_in: 8 is less than the minimum of 32"),
+    ({"N": 6, "p1": 1, "p2": 0, "F": 1, "sweeps": 40, "batches": 64}, "sweeps (40) must be at least batches (64)"),
 ])
 def test_bad_case_is_named_with_its_problem(case, problem):
     with pytest.raises(ConfigError) as err:
@@ -42,10 +44,34 @@ def test_bad_case_is_named_with_its_problem(case, problem):
     assert f"#{len(CI['cases']) + 1}" in str(err.value)
 
 
+def test_a_bad_top_level_key_is_named():
+    c = copy.deepcopy(CI)
+    c["sampling"]["chains"] = 1
+    with pytest.raises(ConfigError, match="config key sampling.chains: 1 is less than the minimum of 2"):
+        runs_from_config(c)
+    c = copy.deepcopy(CI)
+    del c["analysis"]
+    with pytest.raises(ConfigError, match="'analysis' is a required property"):
+        runs_from_config(c)
+
+
+@pytest.mark.parametrize("config", [CI, PAPER])
+def test_job_parameters_round_trip_through_plain_dicts(config):
+    """Jobs get typed objects back from the plain dicts snakemake hashes for reruns."""
+    for preset in (None, *config.get("presets", {})):
+        c = {**copy.deepcopy(config), "preset": preset}
+        runs = runs_from_config(c, feasibility=False)
+        for run in list(runs) + list(baselines(runs).values()):
+            assert Run.from_params(run.params()).params() == run.params()
+            spec = run.chain_spec()
+            assert ChainSpec.from_params(spec.params()) == spec
+
+
 def test_paper_grid_and_shared_baselines():
     runs = runs_from_config(PAPER, feasibility=False)
     assert {(r.case.N, r.case.F) for r in runs if r.case.p2 == 0} == {(N, 1.0) for N in (10, 20, 30, 40)}
-    assert {(r.case.N, r.case.F) for r in runs if r.case.p2 > 0} == {(N, F) for N in (20, 30, 40) for F in (5.0, 10.0, 15.0)}
+    pressure = {(r.case.N, r.case.F) for r in runs if r.case.p2 > 0}
+    assert pressure == {(N, F) for N in (20, 30, 40) for F in (5.0, 10.0, 15.0)}
     base = baselines(runs)
     assert sorted(b.case.N for b in base.values()) == [20, 30, 40]   # one baseline per packing, shared by F
     assert all(b.case.F == 0 for b in base.values())

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import signal
 import sys
 
@@ -72,7 +73,8 @@ def _terminate(signum, frame):
 
 def _check_outputs(config_path: str) -> int:
     import yaml
-    from .pipeline import check_outputs
+
+    from .checks import check_outputs
     with open(config_path) as fh:
         problems = check_outputs(yaml.safe_load(fh))
     for problem in problems:
@@ -83,6 +85,7 @@ def _check_outputs(config_path: str) -> int:
 
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stderr)
     signal.signal(signal.SIGTERM, _terminate)
     # a shell starts background jobs with SIGINT ignored; Ctrl-C or kill -INT must still stop a run cleanly
     signal.signal(signal.SIGINT, signal.default_int_handler)
@@ -104,7 +107,8 @@ def main(argv=None) -> int:
         for target in targets:
             check_feasible(target.system)  # infeasible cases stop here, before any sampling
         if args.command == "sample":
-            ds = sample_chain(targets[0], sampler, args.sweeps, burn_in, args.batches, args.seed, args.chain, args.quiet)
+            ds = sample_chain(targets[0], sampler, args.sweeps, burn_in, args.batches, args.seed, args.chain,
+                              args.quiet)
             write_atomic(ds, args.out)
             return 0
         runs = [[sample_chain(t, sampler, args.sweeps, burn_in, args.batches, args.seed, c, args.quiet)

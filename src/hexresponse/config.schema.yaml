@@ -1,76 +1,112 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: hexresponse configuration (checked by snakemake.utils.validate; physics checks follow in hexresponse.pipeline)
+description: >-
+  hexresponse configuration: the grid of cases, how each is sampled, the analysis depths
+  and which cases each figure draws. Checked by hexresponse.grid.validate_config before any
+  job (snakemake, the output checker and the tests all go through it); the physics checks that
+  a schema cannot express (odd P, feasible loads, max_sweeps >= sweeps) follow in hexresponse.grid.
 type: object
 required: [sampling, cases, analysis, figures]
+additionalProperties: false
+
+$defs:
+  sampler:
+    type: string
+    enum: [auto, metropolis, hitandrun]
+    description: "auto: metropolis for p2 = 0 with a rigid wall, hitandrun otherwise"
+  settings:
+    description: sampling settings; `sampling` gives every case's defaults, a preset or a case overrides any of them
+    type: object
+    properties:
+      sampler: {$ref: "#/$defs/sampler"}
+      chains: {type: integer, minimum: 2, description: independent chains per packing (error bars need at least 2)}
+      sweeps: {type: integer, minimum: 32, description: the shortest production chain, in sweeps}
+      burn_in: {type: integer, minimum: 32, description: sweeps of the pilot chain, which burns the chain in and plans its length}
+      batches: {type: integer, minimum: 32, description: batch means stored per production chain}
+      seed: {type: integer, minimum: 0, description: user seed; each chain's stream derives from it, the grid point and the chain index}
+      target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
+      target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0 cases)"}
+      max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
+  depth:
+    type: number
+    exclusiveMinimum: 0
+    maximum: 1
+    description: reduced depth z = i/N
+
 properties:
   results_dir: {type: string, description: where every output goes (default results)}
   sampling:
-    type: object
-    description: defaults for every case; a case may override any of them
+    description: defaults for every case
+    $ref: "#/$defs/settings"
     required: [sampler, chains, sweeps, burn_in, batches, seed]
-    properties:
-      sampler: {type: string, enum: [auto, metropolis, hitandrun]}
-      chains: {type: integer, minimum: 2}
-      sweeps: {type: integer, minimum: 32}
-      burn_in: {type: integer, minimum: 0}
-      batches: {type: integer, minimum: 32}
-      seed: {type: integer, minimum: 0}
-      target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
-      target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
-      max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
-    additionalProperties: false
+    unevaluatedProperties: false
   preset: {type: [string, "null"], description: "a key of presets, merged over sampling (snakemake --config preset=paper)"}
   presets:
     type: object
+    description: named blocks of sampling settings
     additionalProperties:
-      type: object
-      properties:
-        target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
-        target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
-        max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
-        sweeps: {type: integer, minimum: 32}
-        burn_in: {type: integer, minimum: 0}
-        chains: {type: integer, minimum: 2}
-      additionalProperties: false
+      $ref: "#/$defs/settings"
+      unevaluatedProperties: false
   cases:
     type: array
     minItems: 1
+    description: the grid; one entry per (N, p1, p2, F) point
     items:
       type: object
+      $ref: "#/$defs/settings"
       required: [N, p1, p2, F]
       properties:
-        N: {type: integer, minimum: 1}
-        P: {type: integer, minimum: 3}
-        p1: {type: number, minimum: 0}
-        p2: {type: number, minimum: 0}
-        F: {type: number, exclusiveMinimum: 0}
-        right_wall: {type: string, enum: [rigid, piston]}
-        sampler: {type: string, enum: [auto, metropolis, hitandrun]}
-        chains: {type: integer, minimum: 2}
-        sweeps: {type: integer, minimum: 32}
-        burn_in: {type: integer, minimum: 0}
-        batches: {type: integer, minimum: 32}
-        seed: {type: integer, minimum: 0}
-        target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
-        target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0)"}
-        max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
-      additionalProperties: false
+        N: {type: integer, minimum: 1, description: layers below the top one (N + 1 layers)}
+        P: {type: integer, minimum: 3, description: "grains in even layers, odd (default 2N + 1)"}
+        p1: {type: number, minimum: 0, description: side pressure}
+        p2: {type: number, minimum: 0, description: top pressure}
+        F: {type: number, exclusiveMinimum: 0, description: point overload on the top grain (0, j0)}
+        right_wall: {type: string, enum: [rigid, piston], description: "rigid: a free reaction >= 0; piston: p1"}
+      unevaluatedProperties: false
   analysis:
     type: object
     required: [interior_depths, edge_depths]
+    additionalProperties: false
     properties:
-      interior_depths: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, minItems: 1}
-      edge_depths: {type: array, items: {type: number, exclusiveMinimum: 0, maximum: 1}, minItems: 1}
+      interior_depths: {type: array, items: {$ref: "#/$defs/depth"}, minItems: 1, description: depths of the interior collapse (layers of every N)}
+      edge_depths: {type: array, items: {$ref: "#/$defs/depth"}, minItems: 1, description: depths where h(z) is reported}
   figures:
     type: object
     required: [fig1, fig3, fig4]
+    additionalProperties: false
     properties:
       fig1:
         type: object
+        description: the one packing drawn in Fig 1, sampled for one state
         required: [N, P, p1, p2, F, right_wall, sampler, sweeps, burn_in, seed]
+        properties:
+          N: {type: integer, minimum: 1}
+          P: {type: integer, minimum: 3}
+          p1: {type: number, minimum: 0}
+          p2: {type: number, minimum: 0}
+          F: {type: number, exclusiveMinimum: 0}
+          right_wall: {type: string, enum: [rigid, piston]}
+          sampler: {type: string, enum: [metropolis, hitandrun]}
+          sweeps: {type: integer, minimum: 32}
+          burn_in: {type: integer, minimum: 0}
+          seed: {type: integer, minimum: 0}
+        additionalProperties: false
       fig3:
         type: object
+        description: the p2 = 0 cases of Fig 3 and the collapse, one per N
         required: [p1, F]
+        properties:
+          p1: {type: number, minimum: 0}
+          F: {type: number, exclusiveMinimum: 0}
+          right_wall: {type: string, enum: [rigid, piston]}
+        additionalProperties: false
       fig4:
         type: object
+        description: the pressure cases of Fig 4 (p1 = p2 = p)
         required: [p, F_over_p, profile_F_over_p, layers]
+        properties:
+          p: {type: number, exclusiveMinimum: 0}
+          F_over_p: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, description: the ratios of Fig 4b}
+          profile_F_over_p: {type: number, exclusiveMinimum: 0, description: the ratio of Fig 4a}
+          layers: {type: array, items: {type: integer, minimum: 1}, minItems: 1, description: the depths i of Fig 4a}
+          right_wall: {type: string, enum: [rigid, piston]}
+        additionalProperties: false

@@ -20,7 +20,7 @@ from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from .feasibility import analyse, describe_case
 from .forces import ForceSystem, Loads
-from .geometry import SQRT3, Packing
+from .geometry import Packing
 from .qcoords import QMap
 
 MAX_EXACT_DIMENSION = 7  # verified: 2-4 s here; dimension 9 did not finish in 5 minutes
@@ -146,7 +146,8 @@ def qmodel_rationals(packing: Packing, F: Fraction = Fraction(1)) -> dict[int, F
 
     def q_poly(g: int) -> Poly:
         if g in var:
-            e = [0] * M; e[var[g]] = 1
+            e = [0] * M
+            e[var[g]] = 1
             return {tuple(e): Fraction(1)}
         fixed = qmap.q_fixed[g]
         # a grain that carries nothing has no q; its value is irrelevant

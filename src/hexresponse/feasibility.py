@@ -92,7 +92,8 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     # Chebyshev-like centre: maximise the smallest positive force.
     pos = np.flatnonzero(positive)
     k = pos.size
-    c = np.zeros(n + 1); c[-1] = -1.0
+    c = np.zeros(n + 1)
+    c[-1] = -1.0
     A_eq = sp.hstack([A, sp.csc_matrix((A.shape[0], 1))])
     A_ub = sp.hstack([-sp.csc_matrix((np.ones(k), (np.arange(k), pos)), shape=(k, n)),
                       sp.csc_matrix(np.ones((k, 1)))])

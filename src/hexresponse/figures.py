@@ -1,11 +1,15 @@
 """The paper's figures, one function each. They read datasets and never sample.
 
+Each function is named after its entry in `figure_registry` and takes keyword
+arguments: `stem` (the output path without extension; stem.pdf and stem.png are written),
+and, as its entry asks, `responses` (response datasets), `state` (one sampled state),
+`collapse` (the collapse result) and its configured parameters.
+
 A case whose chains have not converged is still drawn, but with hollow markers and
-'NOT CONVERGED' in its legend entry, and a warning on stderr: never silently.
+'NOT CONVERGED' in its legend entry: never silently (the merge has already warned).
 """
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import matplotlib
@@ -15,14 +19,15 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from .analysis import edge_series, interior_profile  # noqa: E402
 from .case import Case  # noqa: E402
-from .forces import ForceSystem, Loads  # noqa: E402
-from .geometry import SQRT3, Packing  # noqa: E402
+from .geometry import SQRT3, Packing, layer_at  # noqa: E402
 from .io import atomic_file  # noqa: E402
 
 plt.rcParams.update({"font.size": 9, "axes.grid": True, "grid.alpha": 0.3, "savefig.dpi": 150,
                      "pdf.fonttype": 42, "svg.hashsalt": "hexresponse", "path.simplify": False})
-METADATA = {"pdf": {"CreationDate": None, "ModDate": None, "Producer": "hexresponse"}, "png": {"Software": "hexresponse"}}
+METADATA = {"pdf": {"CreationDate": None, "ModDate": None, "Producer": "hexresponse"},
+            "png": {"Software": "hexresponse"}}
 
 
 def save(fig, stem) -> None:
@@ -35,11 +40,8 @@ def save(fig, stem) -> None:
 
 
 def _style(ds: xr.Dataset, label: str, color) -> tuple[dict, str]:
+    """Filled markers for a converged case; hollow, dotted and labelled otherwise."""
     ok = bool(int(ds.attrs.get("converged", 1)))
-    if not ok:
-        print(f"WARNING: plotting a NOT CONVERGED case: N={ds.attrs['N']}, F={ds.attrs['F']}, p1={ds.attrs['p1']}, "
-              f"p2={ds.attrs['p2']} (rhat_max={float(ds.attrs['rhat_max']):.3f}, ess_min={float(ds.attrs['ess_min']):.0f})",
-              file=sys.stderr)
     style = dict(color=color, marker="o", ms=3.5, capsize=2, lw=1,
                  mfc=color if ok else "none", ls="-" if ok else ":")
     return style, label if ok else f"{label} (NOT CONVERGED)"
@@ -52,8 +54,7 @@ def _colours(n):
 # --- Fig 1 -----------------------------------------------------------------------------
 def fig1_model(state: xr.Dataset, stem) -> None:
     """The packing, its loads, and one sampled state with line width proportional to force."""
-    case = Case(int(state.attrs["N"]), int(state.attrs["P"]), float(state.attrs["p1"]), float(state.attrs["p2"]),
-                float(state.attrs["F"]), str(state.attrs["right_wall"]))
+    case = Case.from_attrs(state.attrs)
     pk, f = case.packing, state["f"].values
     fig, ax = plt.subplots(figsize=(7, 7 * (pk.N + 2) * SQRT3 / 2 / (pk.P + 3)))
     ax.grid(False)
@@ -108,28 +109,29 @@ def fig2_grain_forces(stem) -> None:
         if extra == "floor":
             ax.annotate("", xy=(0, -0.5), xytext=(0, -1.2), arrowprops=dict(arrowstyle="-|>", lw=1.5, color="C2"))
             ax.text(0.1, -1.4, r"$W_{N,j}$ (floor)", color="C2", ha="center")
-        ax.set_xlim(-1.7, 1.7); ax.set_ylim(-1.7, 1.7); ax.set_aspect("equal"); ax.set_axis_off()
+        ax.set_xlim(-1.7, 1.7)
+        ax.set_ylim(-1.7, 1.7)
+        ax.set_aspect("equal")
+        ax.set_axis_off()
         ax.set_title(title)
     fig.suptitle(r"Fig. 2: forces on grain (i, j); $F_m^{(i,j)} \geq 0$")
     save(fig, stem)
 
 
 # --- Fig 3 -----------------------------------------------------------------------------
-def fig3a_interior_scaling(datasets: list[xr.Dataset], depths, stem) -> None:
+def fig3a_interior_scaling(responses: list[xr.Dataset], depths, stem) -> None:
     """N G(x, z) against x inside the triangle, at two depths, for every N."""
-    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    responses = sorted(responses, key=lambda d: int(d.attrs["N"]))
     fig, axes = plt.subplots(1, len(depths), figsize=(3.6 * len(depths), 3.2), squeeze=False)
     for ax, z in zip(axes[0], depths):
-        for ds, color in zip(datasets, _colours(len(datasets))):
+        for ds, color in zip(responses, _colours(len(responses))):
             N = int(ds.attrs["N"])
-            i = z * N
-            if abs(i - round(i)) > 1e-9:
+            i = layer_at(z, N)
+            if i is None:
                 continue
-            i = int(round(i))
-            x, G, err = ds.x.values[i], ds.G.values[i], ds.G_err.values[i]
-            inside = np.isfinite(x) & (np.abs(x) < z / 2 - 1e-9)
+            x, G, err = interior_profile(ds, i)
             style, label = _style(ds, f"N = {N}", color)
-            ax.errorbar(x[inside], N * G[inside], yerr=N * err[inside], label=label, **style)
+            ax.errorbar(x, N * G, yerr=N * err, label=label, **style)
         ax.set_xlabel("x = (X − X$_0$)/N")
         ax.set_ylabel("N G(x, z)")
         ax.set_title(f"z = {z:g}, |x| < z/2")
@@ -139,13 +141,12 @@ def fig3a_interior_scaling(datasets: list[xr.Dataset], depths, stem) -> None:
     save(fig, stem)
 
 
-def fig3b_edge_collapse(datasets: list[xr.Dataset], collapse: dict, stem) -> None:
+def fig3b_edge_collapse(responses: list[xr.Dataset], collapse: dict, stem) -> None:
     """G on the lattice direction x = z/2 against z, every N, with the h(z) + c(z)/N fit."""
-    from .analysis import edge_series
-    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    responses = sorted(responses, key=lambda d: int(d.attrs["N"]))
     fig, ax = plt.subplots(figsize=(4.5, 3.4))
-    for ds, color in zip(datasets, _colours(len(datasets))):
-        z, G, err = edge_series(ds)
+    for ds, color in zip(responses, _colours(len(responses))):
+        _, z, G, err = edge_series(ds, "right")
         style, label = _style(ds, f"N = {int(ds.attrs['N'])}", color)
         ax.errorbar(z, G, yerr=err, label=label, **style)
     lin = collapse["edge"]["h_plus_c_over_N"]
@@ -162,12 +163,12 @@ def fig3b_edge_collapse(datasets: list[xr.Dataset], collapse: dict, stem) -> Non
 
 
 # --- Fig 4 -----------------------------------------------------------------------------
-def fig4a_profiles(datasets: list[xr.Dataset], layers, stem) -> None:
+def fig4a_profiles(responses: list[xr.Dataset], layers, stem) -> None:
     """G(i, j) against X − X0 at four depths i, for every N (F/p = 10)."""
-    datasets = sorted(datasets, key=lambda d: int(d.attrs["N"]))
+    responses = sorted(responses, key=lambda d: int(d.attrs["N"]))
     fig, axes = plt.subplots(1, len(layers), figsize=(2.9 * len(layers), 3.0), squeeze=False, sharey=True)
     for ax, i in zip(axes[0], layers):
-        for ds, color in zip(datasets, _colours(len(datasets))):
+        for ds, color in zip(responses, _colours(len(responses))):
             N = int(ds.attrs["N"])
             if i > N:
                 continue
@@ -179,34 +180,24 @@ def fig4a_profiles(datasets: list[xr.Dataset], layers, stem) -> None:
         ax.set_xlabel("X − X$_0$")
     axes[0][0].set_ylabel("G(i, j)")
     axes[0][0].legend(fontsize=7)
-    F, p = float(datasets[0].attrs["F"]), float(datasets[0].attrs["p1"])
+    F, p = float(responses[0].attrs["F"]), float(responses[0].attrs["p1"])
     fig.suptitle(f"Fig. 4(a): $p_1 = p_2 = p$ = {p:g}, F/p = {F / p:g}")
     fig.tight_layout()
     save(fig, stem)
 
 
-def lattice_direction(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(i, G, G_err) on the left lattice direction X = X0 − i/2, layers 1..N."""
-    N, X0 = int(ds.attrs["N"]), float(ds.attrs["X0"])
-    out = []
-    for i in range(1, N + 1):
-        j = int(np.nanargmin(np.abs(ds.X.values[i] - (X0 - i / 2))))
-        out.append((i, float(ds.G.values[i, j]), float(ds.G_err.values[i, j])))
-    return tuple(map(np.array, zip(*out)))
-
-
-def fig4b_lattice_direction(datasets: list[xr.Dataset], stem) -> None:
+def fig4b_lattice_direction(responses: list[xr.Dataset], stem) -> None:
     """G on the left lattice direction against i, for every F/p and N."""
-    ratios = sorted({float(ds.attrs["F"]) / float(ds.attrs["p1"]) for ds in datasets})
-    Ns = sorted({int(ds.attrs["N"]) for ds in datasets})
+    ratios = sorted({float(ds.attrs["F"]) / float(ds.attrs["p1"]) for ds in responses})
+    Ns = sorted({int(ds.attrs["N"]) for ds in responses})
     markers = dict(zip(Ns, "osD^v"))
     fig, ax = plt.subplots(figsize=(4.8, 3.6))
     for ratio, color in zip(ratios, _colours(len(ratios))):
-        for ds in sorted(datasets, key=lambda d: int(d.attrs["N"])):
+        for ds in sorted(responses, key=lambda d: int(d.attrs["N"])):
             if abs(float(ds.attrs["F"]) / float(ds.attrs["p1"]) - ratio) > 1e-9:
                 continue
             N = int(ds.attrs["N"])
-            i, G, err = lattice_direction(ds)
+            i, _, G, err = edge_series(ds, "left")
             style, label = _style(ds, f"F/p = {ratio:g}, N = {N}", color)
             style["marker"] = markers[N]
             ax.errorbar(i, G, yerr=err, label=label, **style)
@@ -243,7 +234,9 @@ def geometry_sketch(packing: Packing, stem) -> None:
     ax.plot([-0.75, pk.P - 0.25], [bottom] * 2, color="0.3", lw=3)
     ax.annotate("", xy=(pk.X0, 0.5), xytext=(pk.X0, 1.4), arrowprops=dict(arrowstyle="-|>", color="C3"))
     ax.text(pk.X0 + 0.2, 1.2, "$p_2 + F$", color="C3", fontsize=7)
-    ax.set_aspect("equal"); ax.set_axis_off()
-    ax.set_xlim(-1.6, pk.P + 0.8); ax.set_ylim(bottom - 0.4, 1.6)
+    ax.set_aspect("equal")
+    ax.set_axis_off()
+    ax.set_xlim(-1.6, pk.P + 0.8)
+    ax.set_ylim(bottom - 0.4, 1.6)
     ax.set_title(f"N = {pk.N}, P = {pk.P}: layers i = 0..N, grains labelled i,j", fontsize=8)
     save(fig, stem)

@@ -30,7 +30,7 @@ class Loads:
         w[packing.j0] += self.F
         return w
 
-    def without_overload(self) -> "Loads":
+    def without_overload(self) -> Loads:
         return Loads(self.p1, self.p2, 0.0)
 
 
@@ -68,7 +68,7 @@ class ForceSystem:
     def variable_names(self) -> list[str]:
         pk = self.packing
         names = []
-        for (a, b), kind in zip(pk.contacts, pk.contact_kind):
+        for a, b in pk.contacts:
             names.append(f"contact ({pk.layer_of[a]},{pk.column_of[a]})-({pk.layer_of[b]},{pk.column_of[b]})")
         names += [f"right wall on row {i}" for i in range(self.n_wall)]
         names += [f"floor under ({pk.N},{j})" for j in range(self.n_floor)]
@@ -86,10 +86,14 @@ class ForceSystem:
                 vals += [sign * u[0], sign * u[1]]
         for i in range(self.n_wall):
             last = pk.row_start[i + 1] - 1
-            rows.append(2 * last); cols.append(self.wall_var(i)); vals.append(-1.0)
+            rows.append(2 * last)
+            cols.append(self.wall_var(i))
+            vals.append(-1.0)
         for j in range(self.n_floor):
             g = pk.grain_index(pk.N, j)
-            rows.append(2 * g + 1); cols.append(self.floor_var(j)); vals.append(1.0)
+            rows.append(2 * g + 1)
+            cols.append(self.floor_var(j))
+            vals.append(1.0)
         return sp.csr_matrix((vals, (rows, cols)), shape=(2 * pk.n_grains, self.n_vars))
 
     @cached_property
@@ -113,12 +117,16 @@ class ForceSystem:
         rows, cols, vals = [], [], []
         for g in range(pk.n_grains):
             if pk.layer_of[g] == pk.N:
-                rows.append(g); cols.append(self.floor_var(pk.column_of[g])); vals.append(1.0)
+                rows.append(g)
+                cols.append(self.floor_var(pk.column_of[g]))
+                vals.append(1.0)
                 continue
             for slot in (4, 5):
                 c = pk.contact_of_slot[g, slot]
                 if c >= 0:
-                    rows.append(g); cols.append(c); vals.append(SQRT3 / 2)
+                    rows.append(g)
+                    cols.append(c)
+                    vals.append(SQRT3 / 2)
         return sp.csr_matrix((vals, (rows, cols)), shape=(pk.n_grains, self.n_vars))
 
     def W(self, f: np.ndarray) -> np.ndarray:

@@ -1,9 +1,18 @@
-"""The response dataset (SPEC section 7), provenance attributes and atomic writes."""
+"""The response dataset, provenance attributes and atomic writes.
+
+A response dataset holds G(i, j) and its ingredients on the (layer, column) grid, NaN
+where a row has no grain (odd rows are one shorter). It follows the CF conventions:
+every variable and coordinate has long_name and units (`layout.RESPONSE_VARIABLES`), and
+the global attributes say what made it (title, history, source, references) next to the
+case, the sampling settings and the package versions. History records the command but no
+time stamp, so the same config and seeds give byte-identical attributes within one commit.
+"""
 from __future__ import annotations
 
 import json
 import os
 import subprocess
+import sys
 import tempfile
 from contextlib import contextmanager
 from importlib import metadata
@@ -14,7 +23,14 @@ import xarray as xr
 
 from . import __version__
 from .case import Case
+from .layout import RESPONSE_VARIABLES
 from .statistics import response_and_error
+
+CONVENTIONS = "CF-1.10"
+TITLE = "Response G(i,j) of a hexagonal granular packing to a point overload, uniform force ensemble"
+REFERENCES = ("S. Ostojic and D. Panja, Response of a hexagonal granular packing under a localized overload: "
+              "effects of pressure, Powders and Grains 2005; S. Ostojic and D. Panja, Europhys. Lett. 71, 70 (2005); "
+              "S. Ostojic and D. Panja, J. Stat. Mech. (2005) P01011")
 
 PROVENANCE_PACKAGES = ("numpy", "numba", "scipy", "xarray", "netCDF4", "pandas", "matplotlib", "snakemake")
 
@@ -38,11 +54,21 @@ def package_versions() -> str:
     return json.dumps(versions, sort_keys=True)
 
 
-def provenance(**extra) -> dict:
-    attrs = {"hexresponse_version": __version__, "git_commit": git_commit(),
+def command_line() -> str:
+    """The command that is running, for the history attribute."""
+    return " ".join([Path(sys.argv[0]).name, *sys.argv[1:]]) if sys.argv and sys.argv[0] else "python"
+
+
+def provenance(history: str | None = None, **extra) -> dict:
+    """Global attributes: CF's Conventions, title, history, source and references, the
+    package and git versions, and `extra` (non-scalars as sorted JSON)."""
+    attrs = {"Conventions": CONVENTIONS, "title": TITLE, "history": history or command_line(),
+             "source": f"hexresponse {__version__} (git {git_commit()})", "references": REFERENCES,
+             "hexresponse_version": __version__, "git_commit": git_commit(),
              "package_versions": package_versions()}
     for key, value in extra.items():
-        attrs[key] = value if isinstance(value, (str, int, float, np.integer, np.floating)) else json.dumps(value, sort_keys=True)
+        scalar = isinstance(value, (str, int, float, np.integer, np.floating))
+        attrs[key] = value if scalar else json.dumps(value, sort_keys=True)
     return attrs
 
 
@@ -52,25 +78,22 @@ def response_dataset(case: Case, W, W_err, W0, W0_err, attrs: dict, extra_vars: 
     grid = pk.to_grid
     G, G_err = response_and_error(W, W_err, W0, W0_err, case.F)
     dims = ("i", "j")
-    data = {
-        "G": (dims, grid(G), {"long_name": "response G(i,j) = (<W>_F - <W>_0)/F"}),
-        "G_err": (dims, grid(G_err), {"long_name": "one standard error of G"}),
-        "W": (dims, grid(W), {"long_name": "mean vertical force passed down, loaded"}),
-        "W_err": (dims, grid(W_err)),
-        "W0": (dims, grid(W0), {"long_name": "mean vertical force passed down, unloaded (F = 0)"}),
-        "W0_err": (dims, grid(W0_err)),
-    }
-    for name, values in (extra_vars or {}).items():
-        data[name] = (dims, grid(values))
+    values = {"G": G, "G_err": G_err, "W": W, "W_err": W_err, "W0": W0, "W0_err": W0_err, **(extra_vars or {})}
+    data = {name: (dims, grid(v), _cf(name)) for name, v in values.items()}
     coords = {
-        "i": np.arange(pk.N + 1), "j": np.arange(pk.P),
-        "X": (dims, grid(pk.X), {"long_name": "horizontal position X"}),
-        "x": (dims, grid(pk.x_reduced), {"long_name": "reduced position (X - X0)/N"}),
-        "z": ("i", np.arange(pk.N + 1) / pk.N, {"long_name": "reduced depth i/N"}),
+        "i": ("i", np.arange(pk.N + 1), _cf("i")), "j": ("j", np.arange(pk.P), _cf("j")),
+        "X": (dims, grid(pk.X), _cf("X")),
+        "x": (dims, grid(pk.x_reduced), _cf("x")),
+        "z": ("i", np.arange(pk.N + 1) / pk.N, _cf("z")),
     }
     base = {"N": pk.N, "P": pk.P, "p1": case.p1, "p2": case.p2, "F": case.F,
             "right_wall": case.right_wall, "X0": pk.X0}
     return xr.Dataset(data, coords=coords, attrs={**base, **attrs})
+
+
+def _cf(name: str) -> dict:
+    long_name, units = RESPONSE_VARIABLES[name]
+    return {"long_name": long_name, "units": units}
 
 
 def _umask() -> int:

@@ -1,8 +1,15 @@
-"""From chains to the response dataset: chain files, merging, exact datasets."""
+"""From chains to the response dataset: chain files, chain-length plans, merging, exact datasets.
+
+The merge is where a case's quality is judged, once: it checks convergence
+(`statistics.converged`, on every fluctuating grain of the loaded and the baseline
+chains) and the error target, records both in the dataset's attributes, and warns through
+`warnings` (NotConvergedWarning, TargetMissedWarning) when either fails. Tables and
+figures read the attributes; they do not warn again.
+"""
 from __future__ import annotations
 
 import json
-import sys
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,7 +19,15 @@ from .case import Case
 from .exact import exact_response
 from .io import provenance, response_dataset
 from .samplers import ChainResult, run_chain
-from .statistics import converged, summarise
+from .statistics import ESS_LIMIT, RHAT_LIMIT, converged, summarise
+
+
+class NotConvergedWarning(UserWarning):
+    """A case's chains fail R-hat or ESS on some grain: its error bars are not to be trusted."""
+
+
+class TargetMissedWarning(UserWarning):
+    """A case's merged errors exceed its error target."""
 
 
 def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage: int = 0,
@@ -27,8 +42,9 @@ def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage:
         coords={"batch": np.arange(result.batch_means.shape[0]), "i": np.arange(pk.N + 1), "j": np.arange(pk.P)},
         attrs={**case.as_dict(), "sampler": result.sampler, "sweeps": result.sweeps, "burn_in": result.burn_in,
                "batch_size": result.batch_size, "seed": int(seed), "chain": int(chain),
-               "seed_entropy": json.dumps([int(v) for v in seq.entropy]), "seed_spawn_key": json.dumps(list(seq.spawn_key)),
-               "acceptance": result.acceptance, "lateral_rejection": result.lateral_rejected / max(result.accepted + result.rejected, 1),
+               "seed_entropy": json.dumps([int(v) for v in seq.entropy]),
+               "seed_spawn_key": json.dumps(list(seq.spawn_key)), "acceptance": result.acceptance,
+               "lateral_rejection": result.lateral_rejected / max(result.accepted + result.rejected, 1),
                "wall_seconds": result.wall_seconds, "cpu_seconds": result.cpu_seconds,
                "max_drift": result.max_drift, "stage": int(stage), **result.extra, **(attrs or {})})
     return ds
@@ -110,7 +126,8 @@ def _stack(chains: list[xr.Dataset], case: Case):
 
 
 def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset] | None = None,
-                 config: dict | None = None, warn=True, target: PrecisionTarget | None = None) -> xr.Dataset:
+                 config: dict | None = None, warn=True, target: PrecisionTarget | None = None,
+                 history: str | None = None) -> xr.Dataset:
     """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
     s = _stack(loaded, case)
     n = case.packing.n_grains
@@ -128,9 +145,10 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
     ess_min = float(np.nanmin([ess_min, ess0]))
     first = loaded[0].attrs
     attrs = provenance(
-        sampler=first["sampler"], sweeps=int(first["sweeps"]), burn_in=int(first["burn_in"]),
+        history, sampler=first["sampler"], sweeps=int(first["sweeps"]), burn_in=int(first["burn_in"]),
         batch_size=int(first["batch_size"]), chains=len(loaded), seed=int(first["seed"]),
-        seeds=[json.loads(ds.attrs["seed_entropy"]) + json.loads(ds.attrs["seed_spawn_key"]) for ds in loaded + list(unloaded or [])],
+        seeds=[json.loads(ds.attrs["seed_entropy"]) + json.loads(ds.attrs["seed_spawn_key"])
+               for ds in loaded + list(unloaded or [])],
         rhat_max=rhat_max, ess_min=ess_min, converged=int(ok and ok0),
         acceptance=float(np.mean([ds.attrs["acceptance"] for ds in loaded])),
         cpu_seconds=float(sum(ds.attrs["cpu_seconds"] for ds in loaded + list(unloaded or []))),
@@ -145,17 +163,20 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
                     target_met=int(met) if target.active else -1, target_worst_ratio=worst,
                     cap_hit=int(any(int(d.attrs.get("cap_hit", 0)) for d in loaded + list(unloaded or []))))
     if warn and target.active and not met:
-        print(f"WARNING: {case.describe()} MISSED its error target: its worst G error is {worst:.2f} times the "
-              f"target (abs {target.abs_err}, rel {target.rel_err})"
-              + ("; the sweep cap max_sweeps was hit" if ds.attrs["cap_hit"] else ""), file=sys.stderr)
+        warnings.warn(f"{case.describe()} MISSED its error target: its worst G error is {worst:.2f} times the "
+                      f"target (abs {target.abs_err}, rel {target.rel_err})"
+                      + ("; the sweep cap max_sweeps was hit" if ds.attrs["cap_hit"] else ""),
+                      TargetMissedWarning, stacklevel=2)
     if warn and not (ok and ok0):
-        print(f"WARNING: {case.describe()} has NOT converged: rhat_max={rhat_max:.4f} (limit 1.01), "
-              f"ess_min={ess_min:.0f} (limit 100); run longer chains", file=sys.stderr)
+        warnings.warn(f"{case.describe()} has NOT converged: rhat_max={rhat_max:.4f} (limit {RHAT_LIMIT}), "
+                      f"ess_min={ess_min:.0f} (limit {ESS_LIMIT:.0f}); run longer chains",
+                      NotConvergedWarning, stacklevel=2)
     return ds
 
 
-def exact_dataset(case: Case) -> xr.Dataset:
+def exact_dataset(case: Case, history: str | None = None) -> xr.Dataset:
     result = exact_response(case.packing, case.loads)
     zeros = np.zeros(case.packing.n_grains)
-    attrs = provenance(sampler="exact", sweeps=0, chains=0, seed=0, rhat_max=1.0, ess_min=float("inf"), converged=1)
+    attrs = provenance(history, sampler="exact", sweeps=0, chains=0, seed=0, rhat_max=1.0, ess_min=float("inf"),
+                       converged=1)
     return response_dataset(case, result["W"], zeros, result["W0"], zeros, attrs)

@@ -118,7 +118,8 @@ def converged(summary: ChainSummary) -> tuple[bool, float, float]:
     if not inf.any():
         return True, 1.0, float("inf")
     rhat_max = float(np.nanmax(summary.rhat[inf])) if np.isfinite(summary.rhat[inf]).any() else float("nan")
-    ess_min = float(np.nanmin(summary.ess_batches[inf])) if np.isfinite(summary.ess_batches[inf]).any() else float("nan")
+    has_ess = np.isfinite(summary.ess_batches[inf]).any()
+    ess_min = float(np.nanmin(summary.ess_batches[inf])) if has_ess else float("nan")
     ok = bool(np.isfinite(rhat_max) and rhat_max <= RHAT_LIMIT and np.isfinite(ess_min) and ess_min >= ESS_LIMIT)
     return ok, rhat_max, ess_min
 

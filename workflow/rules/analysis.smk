@@ -1,18 +1,18 @@
+# The scaling collapse of the p2 = 0 cases (Fig 3's group).
+
+
 rule collapse:
     input:
-        lambda w: expand(out("response/{case}.nc"), case=GROUPS["fig3"]),
+        group_responses("fig3"),
     output:
-        json=out("analysis/collapse.json"),
-        csv=out("analysis/collapse.csv"),
+        json=LAYOUT.collapse("json"),
+        csv=LAYOUT.collapse("csv"),
     params:
         interior_depths=config["analysis"]["interior_depths"],
         edge_depths=config["analysis"]["edge_depths"],
     log:
-        out("logs/analysis/collapse.log"),
+        LAYOUT.log("analysis", "collapse"),
     benchmark:
-        out("benchmarks/analysis/collapse.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("analysis", "collapse")
     script:
         "../scripts/collapse.py"

@@ -1,14 +1,4 @@
-def pilot_files(packing):
-    return expand(out("chains/{packing}/pilot{chain}.nc"), packing=packing, chain=range(CHAIN_RUNS[packing].chains))
-
-
-def chain_files(packing):
-    return expand(out("chains/{packing}/chain{chain}.nc"), packing=packing, chain=range(CHAIN_RUNS[packing].chains))
-
-
-def baseline_files(case):
-    run = RUNS[case]
-    return chain_files(run.case.unloaded().name) if run.case.p2 > 0 else []
+# Chains of one case (and of its shared baseline) -> the response dataset.
 
 
 rule merge_response:
@@ -16,15 +6,12 @@ rule merge_response:
         loaded=lambda w: chain_files(w.case),
         unloaded=lambda w: baseline_files(w.case),
     output:
-        out("response/{case}.nc"),
+        LAYOUT.response(),
     params:
         run=lambda w: RUNS[w.case].params(),
     log:
-        out("logs/merge/{case}.log"),
+        LAYOUT.log("merge", "{case}"),
     benchmark:
-        out("benchmarks/merge/{case}.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("merge", "{case}")
     script:
         "../scripts/merge_response.py"

@@ -1,14 +1,14 @@
+# One row per case: converged or not, R-hat, ESS, CPU time, error target met or not.
+
+
 rule convergence_table:
     input:
-        expand(out("response/{case}.nc"), case=list(RUNS)),
+        expand(rules.merge_response.output[0], case=list(RUNS)),
     output:
-        report(out("convergence.csv"), caption="../report/convergence.rst", category="Convergence"),
+        report(LAYOUT.convergence(), caption="../report/convergence.rst", category="Convergence"),
     log:
-        out("logs/report/convergence.log"),
+        LAYOUT.log("report", "convergence"),
     benchmark:
-        out("benchmarks/report/convergence.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("report", "convergence")
     script:
         "../scripts/convergence_table.py"

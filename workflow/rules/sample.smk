@@ -6,35 +6,30 @@
 
 rule prepare_packing:
     output:
-        out("chains/{packing}/setup.npz"),
+        LAYOUT.setup(),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
     log:
-        out("logs/sample/{packing}/setup.log"),
+        LAYOUT.log("sample", "{packing}/setup"),
     benchmark:
-        out("benchmarks/sample/{packing}/setup.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("sample", "{packing}/setup")
     script:
         "../scripts/prepare_packing.py"
 
 
 rule sample_pilot:
     input:
-        setup=out("chains/{packing}/setup.npz"),
+        setup=rules.prepare_packing.output[0],
     output:
-        out("chains/{packing}/pilot{chain}.nc"),
+        LAYOUT.pilot(),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
     log:
-        out("logs/sample/{packing}/pilot{chain}.log"),
+        LAYOUT.log("sample", "{packing}/pilot{chain}"),
     benchmark:
-        out("benchmarks/sample/{packing}/pilot{chain}.tsv")
-    threads: 1
+        LAYOUT.benchmark("sample", "{packing}/pilot{chain}")
     resources:
-        mem_mb=1000,
-        runtime=lambda w: max(10, int(CHAIN_RUNS[w.packing].burn_in * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8)),
+        runtime=chain_runtime(lambda run: run.burn_in),
     script:
         "../scripts/sample_pilot.py"
 
@@ -43,53 +38,44 @@ rule plan_chains:
     input:
         pilots=lambda w: pilot_files(w.packing),
     output:
-        out("chains/{packing}/plan.json"),
+        LAYOUT.plan(),
     params:
         run=lambda w: CHAIN_RUNS[w.packing].params(),
     log:
-        out("logs/sample/{packing}/plan.log"),
+        LAYOUT.log("sample", "{packing}/plan"),
     benchmark:
-        out("benchmarks/sample/{packing}/plan.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("sample", "{packing}/plan")
     script:
         "../scripts/plan_chains.py"
 
 
 rule sample_chain:
     input:
-        setup=out("chains/{packing}/setup.npz"),
-        pilot=out("chains/{packing}/pilot{chain}.nc"),
-        plan=out("chains/{packing}/plan.json"),
+        setup=rules.prepare_packing.output[0],
+        pilot=rules.sample_pilot.output[0],
+        plan=rules.plan_chains.output[0],
     output:
-        out("chains/{packing}/chain{chain}.nc"),
+        LAYOUT.chain(),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_params(),
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
     log:
-        out("logs/sample/{packing}/chain{chain}.log"),
+        LAYOUT.log("sample", "{packing}/chain{chain}"),
     benchmark:
-        out("benchmarks/sample/{packing}/chain{chain}.tsv")
-    threads: 1
+        LAYOUT.benchmark("sample", "{packing}/chain{chain}")
     resources:
-        mem_mb=1000,
-        runtime=lambda w: max(10, int((CHAIN_RUNS[w.packing].max_sweeps or CHAIN_RUNS[w.packing].sweeps)
-                                      * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8)),
+        runtime=chain_runtime(lambda run: run.max_sweeps or run.sweeps),
     script:
         "../scripts/sample_chain.py"
 
 
 rule sample_state:
     output:
-        out("state/fig1_state.nc"),
+        LAYOUT.state(),
     params:
         run=config["figures"]["fig1"],
     log:
-        out("logs/sample/fig1_state.log"),
+        LAYOUT.log("sample", "fig1_state"),
     benchmark:
-        out("benchmarks/sample/fig1_state.tsv")
-    threads: 1
-    resources:
-        mem_mb=1000,
+        LAYOUT.benchmark("sample", "fig1_state")
     script:
         "../scripts/sample_state.py"

@@ -1,7 +1,9 @@
-"""Render the figure named by the rule (one library function per figure)."""
+"""Render the registered figure the rule is named after (one library function per figure)."""
 from pathlib import Path
 
-from hexresponse.pipeline import figure_job, log_to
+from hexresponse.jobs import figure_job, log_to
 
 with log_to(snakemake.log[0]):
-    figure_job(snakemake.rule, snakemake.input, dict(snakemake.params), Path(snakemake.output.pdf).with_suffix(""))
+    figure_job(snakemake.params.name, snakemake.params.settings, Path(snakemake.output.pdf).with_suffix(""),
+               responses=list(snakemake.input.get("responses", [])), state=snakemake.input.get("state"),
+               collapse=snakemake.input.get("collapse"))

@@ -1,0 +1,44 @@
+"""Every figure of the pipeline, one entry each: what it reads and which settings it takes.
+
+The figure rules are generated from this registry (workflow/rules/figures.smk), the
+figure job calls `hexresponse.figures.<name>` with the inputs an entry names, and the
+output checker expects one PDF and one PNG per entry. Adding a figure is one entry here,
+one function of that name in `figures`, and its caption in workflow/report/<name>.rst.
+This module imports nothing heavy, so the workflow can read it at parse time.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+FORMATS = ("pdf", "png")
+
+
+def _no_params(config: dict) -> dict:
+    return {}
+
+
+@dataclass(frozen=True)
+class FigureEntry:
+    """One figure: `responses` names the figure group (grid.figure_groups) whose response
+    datasets it draws, `state` and `collapse` whether it reads the Fig 1 state or the
+    collapse result, and `params` picks its settings from the config."""
+
+    name: str
+    responses: str | None = None
+    state: bool = False
+    collapse: bool = False
+    params: Callable[[dict], dict] = field(default=_no_params, compare=False)
+
+
+REGISTRY = (
+    FigureEntry("fig1_model", state=True),
+    FigureEntry("fig2_grain_forces"),
+    FigureEntry("fig3a_interior_scaling", responses="fig3",
+                params=lambda config: {"depths": config["analysis"]["interior_depths"]}),
+    FigureEntry("fig3b_edge_collapse", responses="fig3", collapse=True),
+    FigureEntry("fig4a_profiles", responses="fig4a",
+                params=lambda config: {"layers": config["figures"]["fig4"]["layers"]}),
+    FigureEntry("fig4b_lattice_direction", responses="fig4b"),
+)
+FIGURES = {entry.name: entry for entry in REGISTRY}

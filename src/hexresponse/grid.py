@@ -1,0 +1,234 @@
+"""The config grid: cases with their sampling settings, the shared baselines and which
+cases each figure needs, checked before any job runs.
+
+A config is validated once, here, against `config.schema.yaml` (types, ranges, known
+keys); what a schema cannot express follows (odd P and finite loads through
+`Case.build`, cross-field sampling checks, feasibility of the loads). Every problem is one
+`ConfigError` naming the case.
+
+Jobs get typed objects: `ChainSpec` (what one chain depends on) and `Run` (a case with
+everything its plan and merge depend on). The workflow passes them to jobs as the plain
+dicts of `.params()`, so that snakemake sees a changed setting and reruns exactly what
+it affects; `.from_params()` turns them back.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from .case import Case, CaseError
+from .feasibility import InfeasibleCase, check_feasible
+from .samplers import SAMPLERS, default_sampler, sampling_problems
+
+SCHEMA = Path(__file__).with_name("config.schema.yaml")
+CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall")
+PILOT_BATCHES = 32
+
+
+class ConfigError(ValueError):
+    """A bad config entry; the message names the case and the problem."""
+
+
+@lru_cache(maxsize=1)
+def _validator():
+    import jsonschema
+    import yaml
+    return jsonschema.Draft202012Validator(yaml.safe_load(SCHEMA.read_text()))
+
+
+def validate_config(config: dict) -> None:
+    """Check the config against the schema; ConfigError naming the first bad entry."""
+    errors = sorted(_validator().iter_errors(config), key=lambda e: [str(p) for p in e.absolute_path])
+    if not errors:
+        return
+    error = errors[0]
+    path = list(error.absolute_path)
+    if len(path) >= 2 and path[0] == "cases":
+        where = f"config case #{path[1] + 1} {config['cases'][path[1]]!r}"
+        if len(path) > 2:
+            where += f", key {'.'.join(map(str, path[2:]))}"
+    else:
+        where = f"config key {'.'.join(map(str, path))}" if path else "config"
+    raise ConfigError(f"{where}: {error.message}")
+
+
+@dataclass(frozen=True)
+class ChainSpec:
+    """What one pilot or production chain depends on (its length comes from the plan file),
+    so a new error target replans and resamples but keeps the pilots."""
+
+    case: Case
+    sampler: str
+    burn_in: int
+    batches: int
+    seed: int
+
+    def params(self) -> dict:
+        return {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
+                "seed": self.seed}
+
+    @classmethod
+    def from_params(cls, p: dict) -> ChainSpec:
+        return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p.get("batches", PILOT_BATCHES)),
+                   int(p["seed"]))
+
+
+@dataclass(frozen=True)
+class Run:
+    """One case of the grid with its sampling settings."""
+
+    case: Case
+    sampler: str
+    chains: int
+    sweeps: int
+    burn_in: int
+    batches: int
+    seed: int
+    target_abs_err: float | None = None
+    target_rel_err: float | None = None   # on the collapse grains of p2 = 0 cases
+    max_sweeps: int | None = None
+    F_ref: float | None = None            # G's F for the error budget (a baseline: the smallest sharing F)
+    collapse_depths: tuple = ((), ())      # (interior, edge) depths, for the relative target
+
+    @property
+    def name(self) -> str:
+        return self.case.name
+
+    @property
+    def targeted(self) -> bool:
+        return self.target_abs_err is not None or self.target_rel_err is not None
+
+    @property
+    def shares(self) -> int:
+        """How many independent means share G's error budget: W and W0 under pressure."""
+        return 2 if self.case.p2 > 0 else 1
+
+    def chain_spec(self) -> ChainSpec:
+        return ChainSpec(self.case, self.sampler, self.burn_in, self.batches, self.seed)
+
+    def params(self) -> dict:
+        p = {**self.chain_spec().params(), "chains": self.chains, "sweeps": self.sweeps}
+        if self.targeted:
+            relative = self.target_rel_err is not None and self.case.p2 == 0
+            p.update(target_abs_err=self.target_abs_err, target_rel_err=self.target_rel_err if relative else None,
+                     max_sweeps=self.max_sweeps, F_ref=self.F_ref if self.F_ref is not None else self.case.F,
+                     shares=self.shares,
+                     collapse_depths=[list(d) for d in self.collapse_depths] if relative else None)
+        return p
+
+    @classmethod
+    def from_params(cls, p: dict) -> Run:
+        spec = ChainSpec.from_params(p)
+        depths = tuple(tuple(d) for d in p["collapse_depths"]) if p.get("collapse_depths") else ((), ())
+        return cls(spec.case, spec.sampler, int(p["chains"]), int(p["sweeps"]), spec.burn_in, spec.batches, spec.seed,
+                   p.get("target_abs_err"), p.get("target_rel_err"), p.get("max_sweeps"), p.get("F_ref"), depths)
+
+
+def _settings(entry: dict, defaults: dict, label: str) -> dict:
+    """A case's sampling settings, and the cross-field checks the schema cannot make."""
+    merged = {**defaults, **{k: v for k, v in entry.items() if k not in CASE_KEYS}}
+    problems = sampling_problems(merged["sweeps"], merged["batches"], merged["burn_in"], merged["chains"], min_chains=2)
+    if merged.get("target_abs_err") is not None or merged.get("target_rel_err") is not None:
+        cap = merged.get("max_sweeps")
+        if cap is None or cap < merged["sweeps"]:
+            problems.append(f"an error target needs max_sweeps, an integer >= sweeps ({merged['sweeps']}), got {cap!r}")
+    if problems:
+        raise ConfigError(f"{label}: " + "; ".join(problems))
+    return merged
+
+
+def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
+    """Every case of the config with its settings; raises ConfigError naming the first bad one."""
+    validate_config(config)
+    defaults = dict(config["sampling"])
+    preset = config.get("preset")
+    if preset is not None:
+        presets = config.get("presets") or {}
+        if preset not in presets:
+            raise ConfigError(f"preset {preset!r} is not defined; the config defines {', '.join(presets) or 'none'}")
+        defaults.update(presets[preset])
+    analysis = config["analysis"]
+    depths = (tuple(analysis["interior_depths"]), tuple(analysis["edge_depths"]))
+    runs, seen = [], set()
+    for n, entry in enumerate(config["cases"]):
+        try:
+            case = Case.build(entry["N"], entry["p1"], entry["p2"], entry["F"], P=entry.get("P"),
+                              right_wall=entry.get("right_wall", "rigid"))
+        except CaseError as err:
+            raise ConfigError(f"config case #{n + 1}: {err}") from None
+        label = f"config case #{n + 1} ({case.describe()})"
+        s = _settings(entry, defaults, label)
+        sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]
+        if sampler not in SAMPLERS:
+            raise ConfigError(f"{label}: unknown sampler {sampler!r}")
+        if sampler == "metropolis" and case.right_wall != "rigid":
+            raise ConfigError(f"{label}: metropolis samples the rigid wall only; use hitandrun")
+        if feasibility:
+            for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
+                try:
+                    check_feasible(target.system)
+                except InfeasibleCase as err:
+                    raise ConfigError(f"config case #{n + 1}: {err}") from None
+        if case.name in seen:
+            raise ConfigError(f"{label} is listed twice")
+        seen.add(case.name)
+        runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
+                        s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths))
+    return runs
+
+
+def baselines(runs: list[Run]) -> dict[str, Run]:
+    """The unloaded (F = 0) baseline of every p2 > 0 case, sampled once per packing and
+    shared by every F; it takes the longest settings among the cases that share it."""
+    out: dict[str, Run] = {}
+    for run in runs:
+        if run.case.p2 == 0:
+            continue
+        base = run.case.unloaded()
+        candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed,
+                        run.target_abs_err, None, run.max_sweeps, run.case.F)
+        old = out.get(base.name)
+        if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
+            out[base.name] = candidate
+    # the smallest F sharing a baseline needs the smallest baseline error
+    smallest_F = {}
+    for run in runs:
+        if run.case.p2 > 0:
+            name = run.case.unloaded().name
+            smallest_F[name] = min(smallest_F.get(name, np.inf), run.case.F)
+    return {name: replace(run, F_ref=smallest_F[name]) for name, run in out.items()}
+
+
+def all_chain_runs(runs: list[Run]) -> dict[str, Run]:
+    """Every sampled packing by name: the loaded cases and their shared baselines."""
+    return {**{r.name: r for r in runs}, **baselines(runs)}
+
+
+# --- figure groups ---------------------------------------------------------------------
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * max(1.0, abs(a), abs(b))
+
+
+def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
+    """Which cases each group of figures needs, by name; ConfigError if the config lacks them.
+    fig3: the p2 = 0 cases of Fig 3 and the collapse; fig4a and fig4b: the pressure cases."""
+    f3, f4 = figures["fig3"], figures["fig4"]
+    fig3 = [r.name for r in runs if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
+            and r.case.right_wall == f3.get("right_wall", "rigid")]
+    if len({r.case.N for r in runs if r.name in fig3}) < 2:
+        raise ConfigError(f"figure fig3 and the collapse need p2 = 0 cases with p1 = {f3['p1']}, F = {f3['F']} "
+                          f"for at least two N; the config has {len(fig3)} such case(s)")
+    pressure = [r for r in runs if r.case.p2 > 0 and _close(r.case.p1, f4["p"]) and _close(r.case.p2, f4["p"])
+                and r.case.right_wall == f4.get("right_wall", "rigid")]
+    fig4b = [r.name for r in pressure if any(_close(r.case.F / f4["p"], k) for k in f4["F_over_p"])]
+    fig4a = [r.name for r in pressure if _close(r.case.F / f4["p"], f4["profile_F_over_p"])]
+    if not fig4a:
+        raise ConfigError(f"figure fig4a needs cases with p1 = p2 = {f4['p']} and F/p = {f4['profile_F_over_p']}; "
+                          "the config has none")
+    if not fig4b:
+        raise ConfigError(f"figure fig4b needs cases with p1 = p2 = {f4['p']} and F/p in {f4['F_over_p']}; "
+                          "the config has none")
+    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b}

@@ -1,0 +1,170 @@
+"""The bodies of the workflow's jobs; each script under workflow/scripts calls one of them.
+
+Stages, per packing: `prepare_job` (the LP and the direction set, once) -> `pilot_job`
+(burn_in sweeps from the LP centre, per chain) -> `plan_job` (the chain length, from the
+error target) -> `sample_job` (the production chain, continuing its pilot). Then, per
+case, `merge_job` (the response dataset, and the only place a case's convergence is
+judged and warned about), and over the grid `collapse_job`, `convergence_job` and
+`figure_job`. Every output is written atomically.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import sys
+from contextlib import contextmanager
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import xarray as xr
+
+from .analysis import collapse, collapse_grains, collapse_table
+from .case import Case
+from .figure_registry import FIGURES
+from .grid import PILOT_BATCHES, ChainSpec, Run
+from .io import provenance, write_atomic, write_text_atomic
+from .response import PrecisionTarget, merge_chains, plan_sweeps, sample_chain
+from .samplers import load_setup, prepare, run_chain, save_setup
+
+log = logging.getLogger(__name__)
+
+
+@contextmanager
+def log_to(path):
+    """Send a job's logging, warnings and stderr to its log file."""
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w") as stream:
+        handler = logging.StreamHandler(stream)
+        handler.setFormatter(logging.Formatter("%(levelname)s %(name)s: %(message)s"))
+        root = logging.getLogger()
+        level, saved = root.level, sys.stderr
+        root.addHandler(handler)
+        root.setLevel(logging.INFO)
+        logging.captureWarnings(True)
+        sys.stderr = stream
+        try:
+            yield
+        finally:
+            sys.stderr = saved
+            logging.captureWarnings(False)
+            root.removeHandler(handler)
+            root.setLevel(level)
+
+
+def _history(job: str) -> str:
+    return f"snakemake job {job} (hexresponse.jobs.{job})"
+
+
+def precision_target(run: Run) -> PrecisionTarget:
+    """The error target of a run (inactive without one); the relative part applies to the
+    grains the collapse uses."""
+    if not run.targeted:
+        return PrecisionTarget()
+    relative = None
+    if run.target_rel_err is not None:
+        interior, edge = run.collapse_depths
+        relative = collapse_grains(run.case.packing, interior, edge)
+    return PrecisionTarget(run.target_abs_err, run.target_rel_err, relative)
+
+
+def prepare_job(spec: ChainSpec, out: str) -> None:
+    """The LP and direction set of one packing, shared by all its pilot and production chains."""
+    save_setup(prepare(spec.case, spec.sampler), out)
+
+
+def pilot_job(spec: ChainSpec, chain: int, setup: str, out: str) -> None:
+    """The pilot: burn_in sweeps from the LP centre; it burns the chain in and plans its length."""
+    ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
+                      setup=load_setup(spec.case, setup))
+    write_atomic(ds, out)
+
+
+def plan_job(run: Run, pilots: list[str], out: str) -> None:
+    """Chain length for every chain of a packing: fixed `sweeps`, or from the error target."""
+    target = precision_target(run)
+    if target.active:
+        plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
+                           run.sweeps, int(run.max_sweeps), run.batches)
+        log.info("%s: error target %s (relative %s) needs %.0f sweeps per chain; running %d%s", run.case.describe(),
+                 run.target_abs_err, run.target_rel_err, plan["required_sweeps"], plan["sweeps"],
+                 " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
+    else:
+        plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
+    write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
+
+
+def sample_job(spec: ChainSpec, chain: int, setup: str, pilot: str, plan: str, out: str) -> None:
+    """The production chain: continues the pilot's last state for the planned sweeps."""
+    planned = json.loads(Path(plan).read_text())
+    start = xr.load_dataset(pilot)["state"].values
+    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, spec.batches, spec.seed, chain,
+                      quiet=False, start=start, stage=1, setup=load_setup(spec.case, setup),
+                      attrs={"pilot_sweeps": spec.burn_in, "cap_hit": int(planned["cap_hit"]),
+                             "required_sweeps": float(planned["required_sweeps"] or 0.0)})
+    ds.attrs["burn_in"] = spec.burn_in  # the pilot burned this chain in
+    write_atomic(ds, out)
+
+
+def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str) -> None:
+    """The response dataset of one case from its chains (and its baseline's)."""
+    ds = merge_chains(run.case, [xr.load_dataset(p) for p in loaded], [xr.load_dataset(p) for p in unloaded] or None,
+                      config=run.params(), target=precision_target(run), history=_history("merge_job"))
+    write_atomic(ds, out)
+
+
+def state_job(spec: ChainSpec, sweeps: int, out: str) -> None:
+    """One sampled state for Fig. 1 (a short chain; its last state)."""
+    result = run_chain(spec.case, spec.sampler, sweeps, spec.burn_in, PILOT_BATCHES, spec.seed, 0)
+    ds = xr.Dataset({"f": ("variable", result.state)},
+                    attrs={**spec.case.as_dict(), **provenance(_history("state_job"), sampler=spec.sampler)})
+    write_atomic(ds, out)
+
+
+def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: str, out_csv: str) -> None:
+    """The scaling-collapse fits of the p2 = 0 cases."""
+    datasets = [xr.load_dataset(p) for p in responses]
+    result = collapse(datasets, interior_depths, edge_depths)
+    result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
+                        "rhat_max": float(d.attrs["rhat_max"]), "ess_min": float(d.attrs["ess_min"])} for d in datasets]
+    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True))
+    write_text_atomic(out_csv, pd.DataFrame(collapse_table(result)).to_csv(index=False))
+
+
+def figure_job(name: str, params: dict, stem, responses: list[str] = (), state: str | None = None,
+               collapse: str | None = None) -> None:
+    """Draw the registered figure `name` from the inputs its registry entry names."""
+    from . import figures
+    entry = FIGURES[name]
+    inputs = dict(params)
+    if entry.responses:
+        inputs["responses"] = [xr.load_dataset(p) for p in responses]
+    if entry.state:
+        inputs["state"] = xr.load_dataset(state)
+    if entry.collapse:
+        inputs["collapse"] = json.loads(Path(collapse).read_text())
+    getattr(figures, name)(stem=stem, **inputs)
+
+
+def convergence_job(responses: list[str], out_csv: str) -> None:
+    """One row per case: converged or not, R-hat, ESS, CPU time, error target met or not."""
+    rows = []
+    for path in responses:
+        with xr.open_dataset(path) as d:
+            a = d.attrs
+            rows.append({"case": Case.from_attrs(a).name,
+                         "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
+                         "ess_min": float(a["ess_min"]), "sampler": a["sampler"], "chains": int(a["chains"]),
+                         "sweeps": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
+                         "max_G_err": float(d.G_err.max()),
+                         "target_abs_err": float(a.get("target_abs_err", np.nan)),
+                         "target_rel_err": float(a.get("target_rel_err", np.nan)),
+                         "target_met": int(a.get("target_met", -1)),
+                         "target_worst_ratio": float(a.get("target_worst_ratio", np.nan)),
+                         "cap_hit": bool(int(a.get("cap_hit", 0)))})
+    table = pd.DataFrame(rows)
+    unconverged = int((~table.converged).sum())
+    if unconverged:  # each case was warned about at its merge; the summary says how many
+        log.info("%d of %d cases have NOT converged (see the converged column)", unconverged, len(table))
+    write_text_atomic(out_csv, table.to_csv(index=False))
+

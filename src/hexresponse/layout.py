@@ -1,0 +1,85 @@
+"""Where every result lives, and what a response dataset holds.
+
+The one owner of result paths: the workflow rules build their outputs from `Layout`
+(with wildcard patterns as the default arguments), and the jobs and the output checker
+use the same methods, so no path is spelled twice. The dataset schema (variables, their
+CF long_name and units, required attributes) is here for the same reason: `io` writes it
+and `checks` reads it.
+
+Units: forces are in units of the side pressure's force unit (the unit of p1, p2 and F;
+grains have unit diameter), written "force"; reduced quantities are dimensionless ("1").
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+FORCE_UNIT = "force"   # the unit of p1, p2 and F, whatever it is
+DIMENSIONLESS = "1"    # CF's unit of a pure number
+
+# name: (long_name, units) of every data variable and coordinate of a response dataset
+RESPONSE_VARIABLES = {
+    "G": ("response G(i,j) = (<W>_F - <W>_0)/F", DIMENSIONLESS),
+    "G_err": ("one standard error of G", DIMENSIONLESS),
+    "W": ("mean vertical force passed down, loaded", FORCE_UNIT),
+    "W_err": ("one standard error of W", FORCE_UNIT),
+    "W0": ("mean vertical force passed down, unloaded (F = 0)", FORCE_UNIT),
+    "W0_err": ("one standard error of W0", FORCE_UNIT),
+    "rhat": ("split R-hat of the batch means of W, loaded chains", DIMENSIONLESS),
+    "ess": ("effective number of independent sweeps, var(W) / W_err^2", DIMENSIONLESS),
+    "tau": ("integrated autocorrelation time of W by batch means, in sweeps", DIMENSIONLESS),
+    "i": ("layer, 0 on top", DIMENSIONLESS),
+    "j": ("column within the layer, 0 on the left", DIMENSIONLESS),
+    "X": ("horizontal position X in grain diameters", DIMENSIONLESS),
+    "x": ("reduced position (X - X0)/N", DIMENSIONLESS),
+    "z": ("reduced depth i/N", DIMENSIONLESS),
+}
+REQUIRED_VARIABLES = ("G", "G_err", "W", "W_err", "W0", "W0_err", "X", "x", "z")
+REQUIRED_ATTRS = ("N", "P", "p1", "p2", "F", "right_wall", "sampler", "sweeps", "chains", "seed",
+                  "rhat_max", "ess_min", "hexresponse_version", "git_commit", "package_versions", "config", "seeds",
+                  "Conventions", "title", "history", "source", "references")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Every path of a pipeline run under `root` (config key results_dir)."""
+
+    root: str = "results"
+
+    def _path(self, *parts: str) -> str:
+        return "/".join((self.root, *parts))
+
+    # --- sampling: one folder per packing -------------------------------------------------
+    def setup(self, packing: str = "{packing}") -> str:
+        return self._path("chains", packing, "setup.npz")
+
+    def pilot(self, packing: str = "{packing}", chain="{chain}") -> str:
+        return self._path("chains", packing, f"pilot{chain}.nc")
+
+    def plan(self, packing: str = "{packing}") -> str:
+        return self._path("chains", packing, "plan.json")
+
+    def chain(self, packing: str = "{packing}", chain="{chain}") -> str:
+        return self._path("chains", packing, f"chain{chain}.nc")
+
+    def state(self) -> str:
+        return self._path("state", "fig1_state.nc")
+
+    # --- merged and analysed --------------------------------------------------------------
+    def response(self, case: str = "{case}") -> str:
+        return self._path("response", f"{case}.nc")
+
+    def collapse(self, ext: str) -> str:
+        return self._path("analysis", f"collapse.{ext}")
+
+    def convergence(self) -> str:
+        return self._path("convergence.csv")
+
+    def figure(self, name: str, ext: str) -> str:
+        return self._path("figures", f"{name}.{ext}")
+
+    # --- bookkeeping ----------------------------------------------------------------------
+    def log(self, stage: str, name: str) -> str:
+        return self._path("logs", stage, f"{name}.log")
+
+    def benchmark(self, stage: str, name: str) -> str:
+        return self._path("benchmarks", stage, f"{name}.tsv")

@@ -1,0 +1,36 @@
+"""The figure registry: one function and one caption per entry, and the job that draws it."""
+import inspect
+from pathlib import Path
+
+import pytest
+
+from hexresponse import figures
+from hexresponse.figure_registry import REGISTRY
+from hexresponse.geometry import Packing, layer_at
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("entry", REGISTRY, ids=lambda e: e.name)
+def test_every_entry_has_its_function_and_caption(entry):
+    draw = getattr(figures, entry.name)
+    names = set(inspect.signature(draw).parameters)
+    expected = {"stem"} | {k for k, on in (("responses", entry.responses), ("state", entry.state),
+                                           ("collapse", entry.collapse)) if on}
+    assert expected <= names
+    assert (ROOT / "workflow" / "report" / f"{entry.name}.rst").exists()
+
+
+def test_no_figure_function_is_left_out_of_the_registry():
+    drawn = {name for name, f in vars(figures).items() if name.startswith("fig") and callable(f)}
+    assert drawn == {entry.name for entry in REGISTRY}
+
+
+def test_layer_and_edge_lookups():
+    assert layer_at(0.5, 10) == 5 and layer_at(0.55, 10) is None and layer_at(0.8, 30) == 24
+    pk = Packing(6, 13)
+    for i in range(1, 7):
+        for side, sign in (("left", -1), ("right", 1)):
+            assert pk.X[pk.grain_index(i, pk.edge_column(i, side))] == pk.X0 + sign * i / 2
+    narrow = Packing(6, 5)   # the lattice directions leave the packing: the nearest end grain
+    assert narrow.edge_column(6, "left") == 0 and narrow.edge_column(6, "right") == 4

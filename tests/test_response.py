@@ -1,0 +1,97 @@
+"""response.py: chain-length plans, the precision target, and the merge that judges a case."""
+import warnings
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from hexresponse.case import Case
+from hexresponse.response import (
+    PLAN_SAFETY,
+    NotConvergedWarning,
+    PrecisionTarget,
+    TargetMissedWarning,
+    merge_chains,
+    plan_sweeps,
+    sample_chain,
+)
+
+
+def test_plan_sweeps_scales_the_pilot_error_to_the_target():
+    """Independent W: the merged error of C chains of n sweeps is sigma/sqrt(C n), so a
+    target of half the pilot's error needs four times the pilot's (used) sweeps. The plan
+    takes the worst grain of max(within, between), so it may ask for a little more."""
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pk = case.packing
+    rng = np.random.default_rng(1)
+    C, B, size = 48, 64, 20
+    pilots = []
+    for _ in range(C):
+        W = rng.normal(1.0, 0.2, (B * size, pk.n_grains))
+        batch = W.reshape(B, size, -1).mean(axis=1)
+        pilots.append(xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
+                                  "W_var": (("i", "j"), pk.to_grid(W.var(axis=0)))}, attrs={"batch_size": size}))
+    n_used = B // 2 * size
+    pilot_err = 0.2 / np.sqrt(C * n_used)
+    plan = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 2), 1.0, 1, 32, 10 ** 6, 32)
+    assert 0.8 <= plan["required_sweeps"] / (4 * n_used * PLAN_SAFETY) <= 2.0
+    assert plan["sweeps"] % 32 == 0 and not plan["cap_hit"]
+    capped = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 100), 1.0, 1, 32, 4096, 32)
+    assert capped["sweeps"] == 4096 and capped["cap_hit"]
+    none = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 640, 4096, 32)
+    assert none["sweeps"] == 640 and not none["cap_hit"]
+
+
+def test_precision_target_checks_absolute_and_relative_errors():
+    G = np.array([0.5, 0.1, 0.01, 0.2])
+    err = np.array([0.004, 0.004, 0.004, 0.0])      # the last grain has no error bar
+    assert PrecisionTarget(abs_err=0.005).check(G, err) == (True, pytest.approx(0.8))
+    assert not PrecisionTarget(abs_err=0.003).check(G, err)[0]
+    relative = np.array([False, True, False, True])
+    met, worst = PrecisionTarget(abs_err=0.005, rel_err=0.03, relative=relative).check(G, err)
+    assert not met and worst == pytest.approx(0.004 / 0.003)   # 3% of 0.1 on grain 1
+    assert not PrecisionTarget().active and PrecisionTarget().check(G, err)[0]
+
+
+def _chains(case, offsets, seed=0, B=1024, size=2):
+    """Synthetic chain datasets: independent normal W around 1 + offset per chain."""
+    pk = case.packing
+    rng = np.random.default_rng(seed)
+    out = []
+    for offset in offsets:
+        W = 1.0 + offset + rng.normal(0.0, 0.1, (B * size, pk.n_grains))
+        batch = W.reshape(B, size, -1).mean(axis=1)
+        out.append(xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
+                               "W_var": (("i", "j"), pk.to_grid(W.var(axis=0)))},
+                              attrs={"batch_size": size, "sampler": "synthetic", "sweeps": B * size, "burn_in": 0,
+                                     "seed": 0, "seed_entropy": "[0]", "seed_spawn_key": "[0]", "acceptance": 1.0,
+                                     "cpu_seconds": 1.0}))
+    return out
+
+
+def test_merge_warns_once_through_warnings_when_chains_disagree():
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        good = merge_chains(case, _chains(case, [0.0] * 4))
+    assert int(good.attrs["converged"]) == 1 and not caught
+    with pytest.warns(NotConvergedWarning, match="has NOT converged") as caught:
+        bad = merge_chains(case, _chains(case, [0.0, 0.0, 0.0, 0.5]))
+    assert len(caught) == 1 and int(bad.attrs["converged"]) == 0
+    with pytest.warns(TargetMissedWarning, match="MISSED its error target"):
+        merge_chains(case, _chains(case, [0.0] * 4), target=PrecisionTarget(abs_err=1e-6))
+
+
+def test_response_dataset_follows_cf_conventions():
+    case = Case.build(3, 1.0, 1.0, 2.0, P=5)
+    loaded = [sample_chain(case, "hitandrun", 64, 0, 32, 1, c) for c in range(2)]
+    unloaded = [sample_chain(case.unloaded(), "hitandrun", 64, 0, 32, 1, c) for c in range(2)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NotConvergedWarning)
+        ds = merge_chains(case, loaded, unloaded, history="test")
+    assert ds.attrs["Conventions"].startswith("CF-1.") and ds.attrs["history"] == "test"
+    for key in ("title", "source", "references"):
+        assert ds.attrs[key]
+    for name in list(ds.data_vars) + list(ds.coords):
+        assert {"long_name", "units"} <= set(ds[name].attrs), name
+    assert ds.G.attrs["units"] == "1" and ds.W.attrs["units"] == "force"

@@ -1,0 +1,49 @@
+# The grid, the result layout and the helpers every rule file uses.
+# A bad config stops here, before any job, with one message naming the case.
+import sys
+
+from hexresponse.figure_registry import FORMATS, REGISTRY
+from hexresponse.grid import ConfigError, all_chain_runs, figure_groups, runs_from_config
+from hexresponse.layout import Layout
+
+try:
+    RUNS = {r.name: r for r in runs_from_config(config)}
+    CHAIN_RUNS = all_chain_runs(list(RUNS.values()))
+    GROUPS = figure_groups(list(RUNS.values()), config["figures"])
+except ConfigError as err:
+    sys.exit(f"config error: {err}")
+
+LAYOUT = Layout(config.get("results_dir", "results"))
+
+
+wildcard_constraints:
+    case="[A-Za-z0-9_.-]+",
+    packing="[A-Za-z0-9_.-]+",
+    chain=r"\d+",
+
+
+def pilot_files(packing):
+    return expand(rules.sample_pilot.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+
+
+def chain_files(packing):
+    return expand(rules.sample_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+
+
+def baseline_files(case):
+    """The unloaded chains a case's G subtracts (none where p2 = 0: W0 is exactly 0)."""
+    run = RUNS[case]
+    return chain_files(run.case.unloaded().name) if run.case.p2 > 0 else []
+
+
+def group_responses(group):
+    return expand(rules.merge_response.output[0], case=GROUPS[group])
+
+
+def figure_files():
+    return [LAYOUT.figure(entry.name, ext) for entry in REGISTRY for ext in FORMATS]
+
+
+def chain_runtime(sweeps):
+    """Minutes for a chain of `sweeps` sweeps, from the measured ~4e-8 min per sweep per N^3."""
+    return lambda w: max(10, int(sweeps(CHAIN_RUNS[w.packing]) * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8))
