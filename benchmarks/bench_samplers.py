@@ -30,7 +30,7 @@ def observables(case: Case) -> dict[str, int]:
     return {f"lattice i={i}": pk.grain_index(i, pk.edge_column(i, "left")) for i in (5, 10) if i <= case.N}
 
 
-# name: (sampler, options). hitandrun-local is issue 3's hit-and-run (wheels and every
+# name: (sampler, options). hitandrun-local is the first hit-and-run (wheels and every
 # dense boundary mode each sweep); hitandrun-patch replaces the dense modes by patch
 # modes; hitandrun adds the V modes. Each ingredient's gain is the step between rows.
 VARIANTS = {"metropolis": ("metropolis", {}),

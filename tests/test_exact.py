@@ -1,4 +1,4 @@
-"""Exact responses: SPEC section 4, q-model rationals, sum rule and symmetry."""
+"""Exact responses: the reference table of docs/model.md, q-model rationals, sum rule and symmetry."""
 from fractions import Fraction
 
 import numpy as np
@@ -16,7 +16,7 @@ from hexresponse.exact import (
 )
 from hexresponse.geometry import Packing
 
-SPEC_TABLE = [
+REFERENCE_TABLE = [
     ("rigid", 2, 2, "1/4 1/2 1/4"),
     ("rigid", 3, 2, "2/7 3/7 2/7"),
     ("rigid", 3, 3, "1/7 5/14 5/14 1/7"),
@@ -30,8 +30,8 @@ def edge_row(packing, values, i):
     return [values[packing.grain_index(i, j)] for j in range(left, right + 1)]
 
 
-@pytest.mark.parametrize("wall,N,layer,expected", SPEC_TABLE)
-def test_spec_table_by_centroid(wall, N, layer, expected):
+@pytest.mark.parametrize("wall,N,layer,expected", REFERENCE_TABLE)
+def test_reference_table_by_centroid(wall, N, layer, expected):
     case = Case.build(N, 2.0, 0.0, 1.0, right_wall=wall)
     G = exact_response(case.packing, case.loads)["G"]
     row = edge_row(case.packing, G, layer)
@@ -40,8 +40,8 @@ def test_spec_table_by_centroid(wall, N, layer, expected):
     assert np.allclose(row, [float(w) for w in want], atol=1e-10, rtol=0)
 
 
-@pytest.mark.parametrize("wall,N,layer,expected", [r for r in SPEC_TABLE if r[0] == "rigid"])
-def test_spec_table_by_qmodel_rationals(wall, N, layer, expected):
+@pytest.mark.parametrize("wall,N,layer,expected", [r for r in REFERENCE_TABLE if r[0] == "rigid"])
+def test_reference_table_by_qmodel_rationals(wall, N, layer, expected):
     packing = Packing(N, 2 * N + 1)
     exact = qmodel_rationals(packing)
     assert edge_row(packing, exact, layer) == [Fraction(s) for s in expected.split()]
