@@ -1,7 +1,4 @@
 import numpy as np
-import pytest
-
-from hexresponse.case import Case
 
 
 def mirror(packing, values):
@@ -11,8 +8,3 @@ def mirror(packing, values):
         s, e = packing.row_start[i], packing.row_start[i + 1]
         out[s:e] = values[s:e][::-1]
     return out
-
-
-@pytest.fixture
-def make_case():
-    return Case.build

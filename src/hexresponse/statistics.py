@@ -90,11 +90,11 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
     chain means, so a slow mode that batch means miss still shows.
     """
     batch_means = np.asarray(batch_means, dtype=float)
-    C, B, G = batch_means.shape
+    C, B, n_grains = batch_means.shape
     mean = batch_means.mean(axis=(0, 1))
-    var_batches = batch_means.var(axis=1, ddof=1).mean(axis=0) if B > 1 else np.zeros(G)
+    var_batches = batch_means.var(axis=1, ddof=1).mean(axis=0) if B > 1 else np.zeros(n_grains)
     err_within = np.sqrt(var_batches / (C * B))
-    err_between = np.sqrt(batch_means.mean(axis=1).var(axis=0, ddof=1) / C) if C > 1 else np.zeros(G)
+    err_between = np.sqrt(batch_means.mean(axis=1).var(axis=0, ddof=1) / C) if C > 1 else np.zeros(n_grains)
     err = np.maximum(err_within, err_between)
     sigma2 = np.asarray(W_var, dtype=float).mean(axis=0)
     scale = max(float(np.abs(mean).max()), 1e-300)
@@ -104,8 +104,8 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
     with np.errstate(invalid="ignore", divide="ignore"):
         tau = np.where(informative, batch_size * var_batches / sigma2, np.nan)
         ess_sweeps = np.where(informative, sigma2 / err ** 2, np.nan)
-    rhat = np.full(G, np.nan)
-    ess_b = np.full(G, np.nan)
+    rhat = np.full(n_grains, np.nan)
+    ess_b = np.full(n_grains, np.nan)
     if C > 1 and B >= 4 and informative.any():
         rhat[informative] = split_rhat(batch_means[:, :, informative])
         ess_b[informative] = ess_per_series(batch_means[:, :, informative])
