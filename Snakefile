@@ -23,4 +23,4 @@ rule all:
         rules.collapse.output,
         rules.convergence_table.output,
         # every chain is a target too, so a deleted chain is resampled (and only it)
-        [f for packing in CHAIN_RUNS for f in chain_files(packing)],
+        [f for packing in CHAIN_RUNS for f in chain_files(packing) + extension_files(packing)],

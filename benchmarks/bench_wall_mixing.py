@@ -33,8 +33,8 @@ def main() -> int:
             results = list(pool.map(_chain, [(options, c) for c in range(4)]))
         s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                       results[0].batch_size)
-        _, rhat, ess = converged(s)
-        g = int(np.nanargmax(np.where(s.informative, s.rhat, np.nan)))
+        verdict = converged(s)
+        rhat, ess, g = verdict.rhat_max, verdict.ess_bulk_min, verdict.rhat_worst
         us = 1e6 * sum(r.cpu_seconds for r in results) / sum(r.sweeps + r.burn_in for r in results)
         print(f"{name:<36} {rhat:8.3f} {ess:8.1f} {str((int(pk.layer_of[g]), int(pk.column_of[g]))):>18} {us:9.0f}",
               flush=True)

@@ -10,7 +10,7 @@ sampling:
   batches: 32
   seed: 7
   target_abs_err: null
-  max_sweeps: 2048
+  max_sweeps: 1280
 
 # the error-targeted path, with a loose target and a low cap so CI stays short
 presets:

@@ -1,11 +1,13 @@
 # The paper grid. Add a case by adding a line under `cases`; any sampling setting
 # may be overridden per case. Errors and targets: docs/statistics.md.
 #
-# Chain lengths come from an error target: each chain first runs a pilot of burn_in
-# sweeps, the pilots plan the sweeps that meet the target (at least `sweeps`, at most
-# `max_sweeps`), and every chain continues for that long. The preset picks the target:
-#   snakemake -j2                          quick: error <= 0.03 on every G
-#   snakemake -j2 --config preset=paper    paper: error <= 0.01 on every G, <= 3% on the collapse values
+# Chain lengths come from targets: each chain first runs a pilot of burn_in sweeps from a
+# dispersed start, the pilots plan the sweeps that meet the error target and the ESS target
+# on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
+# long, and a second round extends the chains of a packing that still misses a target.
+# The preset picks the targets:
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 2000, capped at 16384 sweeps
+#   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values, ESS >= 3000
 results_dir: results
 preset: quick
 
@@ -14,14 +16,14 @@ sampling:
   chains: 4
   sweeps: 2048         # the shortest production chain
   burn_in: 4000        # the pilot
-  batches: 128
+  batches: 1024       # batch means stored per chain: enough for R-hat over thousands of grains
   seed: 2026
   target_abs_err: null # set by the preset (or here, or per case)
   max_sweeps: 200000
 
 presets:
-  quick: {target_abs_err: 0.03}
-  paper: {target_abs_err: 0.01, target_rel_err: 0.03, max_sweeps: 400000}
+  quick: {target_abs_err: 0.01, target_ess: 2000, max_sweeps: 16384}
+  paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 3000, max_sweeps: 400000}
 
 cases:
   # Fig 3: p2 = 0, p1 >= 2F/sqrt3 (unconstrained), several N

@@ -38,5 +38,75 @@ def test_summary_error_sees_a_slow_mode_that_batch_means_miss():
     s = summarise(batch_means, np.full((4, 1), 1.0), batch_size=10)
     assert s.err[0] == pytest.approx(s.err_between[0])
     assert s.err[0] > 10 * s.err_within[0]
-    ok, rhat_max, _ = converged(s)
-    assert not ok and rhat_max > 1.5
+    verdict = converged(s)
+    assert not verdict.ok and verdict.rhat_max > 1.5
+
+
+# --- the diagnostics at the grid's scale: 3000 grains, 4 chains of 1024 batch means -----
+GRAINS, CHAINS, BATCHES = 3000, 4, 1024
+
+
+def verdict_of(batch_means):
+    s = summarise(batch_means, np.ones((batch_means.shape[0], batch_means.shape[2])), batch_size=1)
+    return s, converged(s)
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5])
+def test_independent_and_ar1_chains_pass_on_every_grain(rho):
+    x = ar1(rho, (CHAINS * GRAINS, BATCHES), seed=11).reshape(CHAINS, GRAINS, BATCHES).transpose(0, 2, 1)
+    _, verdict = verdict_of(x)
+    assert verdict.ok, verdict
+    assert verdict.rhat_max < 1.01 and verdict.ess_bulk_min > 400
+
+
+def test_a_planted_slow_mode_fails():
+    """Chain means offset on 5 grains by 6 standard errors of a chain mean (R-hat <= 1.01 sees
+    offsets of about 4.5 standard errors with 4 x 1024 batches), or a mode with an
+    autocorrelation of 1000 batches: either fails, and the worst grain is a planted one."""
+    rng = np.random.default_rng(12)
+    planted = np.array([7, 100, 1500, 2222, 2999])
+    se = 1 / np.sqrt(BATCHES)
+    for slow in ("offset", "ar1"):
+        x = rng.normal(size=(CHAINS, BATCHES, GRAINS))
+        if slow == "offset":
+            x[:, :, planted] += 6 * se * np.array([1.0, -1.0, 1.0, -1.0])[:, None, None]
+        else:
+            x[:, :, planted] = ar1(0.999, (CHAINS * planted.size, BATCHES), seed=13).reshape(
+                CHAINS, planted.size, BATCHES).transpose(0, 2, 1)
+        _, verdict = verdict_of(x)
+        assert not verdict.ok, slow
+        assert verdict.rhat_worst in planted or verdict.ess_worst in planted
+
+
+def test_a_mode_too_small_for_rhat_is_absorbed_by_the_error_bar():
+    """Offsets of 2 standard errors are invisible to R-hat on a few of 3000 grains (and to any
+    test with 4 chains), but the error bar, the larger of within- and between-chain errors,
+    grows with them: the true mean 0 stays within about 2 G_err."""
+    rng = np.random.default_rng(14)
+    x = rng.normal(size=(CHAINS, BATCHES, GRAINS))
+    planted = np.arange(0, GRAINS, 600)
+    x[:, :, planted] += 2 / np.sqrt(BATCHES) * np.array([1.0, -1.0, 1.0, -1.0])[:, None, None]
+    s, _ = verdict_of(x)
+    assert np.all(s.err[planted] > 1.5 * s.err_within[planted])
+    assert np.all(np.abs(s.mean[planted]) < 3 * s.err[planted])
+
+
+@pytest.mark.slow
+def test_independent_chains_pass_with_95_percent_probability():
+    rng = np.random.default_rng(15)
+    passed = sum(verdict_of(rng.normal(size=(CHAINS, BATCHES, GRAINS)))[1].ok for _ in range(40))
+    assert passed >= 38
+
+
+def test_rank_diagnostics_match_arviz_reference_values():
+    """Values from arviz 0.23.4 (az.rhat, az.ess bulk and tail) on a fixed series; our
+    estimators agreed with arviz to 1e-14 on 30 AR(1) and log-normal series."""
+    from hexresponse.statistics import ess_bulk, ess_tail, rhat
+    t = np.arange(200)
+    x = np.stack([np.sin(0.1 * t + c) + 0.5 * np.cos(0.37 * t * (c + 1)) + 0.1 * c for c in range(4)])
+    assert rhat(x)[0] == pytest.approx(REFERENCE["rhat"], rel=1e-10)
+    assert ess_bulk(x)[0] == pytest.approx(REFERENCE["ess_bulk"], rel=1e-10)
+    assert ess_tail(x)[0] == pytest.approx(REFERENCE["ess_tail"], rel=1e-10)
+
+
+REFERENCE = {"rhat": 1.024989479633703, "ess_bulk": 55.43109190216889, "ess_tail": 245.19133205583765}

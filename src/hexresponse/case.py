@@ -90,7 +90,8 @@ class Case:
 
     def seed_sequence(self, seed: int, chain: int, stage: int = 0) -> np.random.SeedSequence:
         """Seeds derive from the user seed, the grid point, the chain index and the stage
-        (0: pilot or fixed-length chain, 1: its error-targeted continuation)."""
+        (0: pilot or fixed-length chain, 1: its error-targeted continuation, 2: its extension
+        after a second planning round, 3: the chain's dispersed start)."""
         entropy = [int(seed), self.N, self.P, *(int(round(v * 1_000_000)) for v in (self.p1, self.p2, self.F)),
                    RIGHT_WALLS.index(self.right_wall)]
         return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),) + ((int(stage),) if stage else ()))

@@ -25,7 +25,8 @@ $defs:
       seed: {type: integer, minimum: 0, description: user seed; each chain's stream derives from it, the grid point and the chain index}
       target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
       target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0 cases)"}
-      max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain"}
+      max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain, extensions included"}
+      target_ess: {type: [number, "null"], exclusiveMinimum: 0, description: "bulk ESS wanted on every grain; planned with the error target (docs/statistics.md)"}
   depth:
     type: number
     exclusiveMinimum: 0

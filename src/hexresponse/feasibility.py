@@ -104,3 +104,23 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     interior = np.clip(res.x[:n], 0, None)
     interior[~positive] = 0.0
     return Hull(system, positive, interior, float(res.x[-1]) if k else 0.0)
+
+
+def dispersed_point(hull: Hull, rng: np.random.Generator, reach: float = 0.9) -> np.ndarray:
+    """A random state far from the centre, for a chain's start: the vertex of the polytope
+    that maximises a random linear objective (a normal vector drawn from `rng`), pulled back
+    toward the hull's interior point by 1 - reach, so that every positive force stays
+    >= (1 - reach) * margin. Exact (a convex combination of two states) and reproducible."""
+    system = hull.system
+    pos = np.flatnonzero(hull.positive)
+    if pos.size == 0:
+        return hull.interior.copy()
+    objective = np.zeros(system.n_vars)
+    objective[pos] = -rng.standard_normal(pos.size)
+    bounds = [(0, None) if p else (0, 0) for p in hull.positive]
+    res = _lp(objective, system.A.tocsc(), system.b, bounds)
+    if res.status != 0:  # unbounded cannot happen (forces are bounded by the loads); be safe anyway
+        return hull.interior.copy()
+    vertex = np.clip(res.x, 0.0, None)
+    vertex[~hull.positive] = 0.0
+    return hull.interior + reach * (vertex - hull.interior)

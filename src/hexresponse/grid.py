@@ -92,6 +92,7 @@ class Run:
     max_sweeps: int | None = None
     F_ref: float | None = None            # G's F for the error budget (a baseline: the smallest sharing F)
     collapse_depths: tuple = ((), ())      # (interior, edge) depths, for the relative target
+    target_ess: float | None = None        # bulk ESS wanted on every grain, planned with the error target
 
     @property
     def name(self) -> str:
@@ -99,7 +100,7 @@ class Run:
 
     @property
     def targeted(self) -> bool:
-        return self.target_abs_err is not None or self.target_rel_err is not None
+        return any(v is not None for v in (self.target_abs_err, self.target_rel_err, self.target_ess))
 
     @property
     def shares(self) -> int:
@@ -115,7 +116,7 @@ class Run:
             relative = self.target_rel_err is not None and self.case.p2 == 0
             p.update(target_abs_err=self.target_abs_err, target_rel_err=self.target_rel_err if relative else None,
                      max_sweeps=self.max_sweeps, F_ref=self.F_ref if self.F_ref is not None else self.case.F,
-                     shares=self.shares,
+                     shares=self.shares, target_ess=self.target_ess,
                      collapse_depths=[list(d) for d in self.collapse_depths] if relative else None)
         return p
 
@@ -124,14 +125,15 @@ class Run:
         spec = ChainSpec.from_params(p)
         depths = tuple(tuple(d) for d in p["collapse_depths"]) if p.get("collapse_depths") else ((), ())
         return cls(spec.case, spec.sampler, int(p["chains"]), int(p["sweeps"]), spec.burn_in, spec.batches, spec.seed,
-                   p.get("target_abs_err"), p.get("target_rel_err"), p.get("max_sweeps"), p.get("F_ref"), depths)
+                   p.get("target_abs_err"), p.get("target_rel_err"), p.get("max_sweeps"), p.get("F_ref"), depths,
+                   p.get("target_ess"))
 
 
 def _settings(entry: dict, defaults: dict, label: str) -> dict:
     """A case's sampling settings, and the cross-field checks the schema cannot make."""
     merged = {**defaults, **{k: v for k, v in entry.items() if k not in CASE_KEYS}}
     problems = sampling_problems(merged["sweeps"], merged["batches"], merged["burn_in"], merged["chains"], min_chains=2)
-    if merged.get("target_abs_err") is not None or merged.get("target_rel_err") is not None:
+    if any(merged.get(k) is not None for k in ("target_abs_err", "target_rel_err", "target_ess")):
         cap = merged.get("max_sweeps")
         if cap is None or cap < merged["sweeps"]:
             problems.append(f"an error target needs max_sweeps, an integer >= sweeps ({merged['sweeps']}), got {cap!r}")
@@ -176,7 +178,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)
         runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
-                        s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths))
+                        s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
+                        s.get("target_ess")))
     return runs
 
 
@@ -189,7 +192,7 @@ def baselines(runs: list[Run]) -> dict[str, Run]:
             continue
         base = run.case.unloaded()
         candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed,
-                        run.target_abs_err, None, run.max_sweeps, run.case.F)
+                        run.target_abs_err, None, run.max_sweeps, run.case.F, target_ess=run.target_ess)
         old = out.get(base.name)
         if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
             out[base.name] = candidate

@@ -21,10 +21,11 @@ import xarray as xr
 
 from .analysis import collapse, collapse_grains, collapse_table
 from .case import Case
+from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
 from .io import provenance, write_atomic, write_text_atomic
-from .response import PrecisionTarget, merge_chains, plan_sweeps, sample_chain
+from .response import PrecisionTarget, join_extension, merge_chains, plan_extension, plan_sweeps, sample_chain
 from .samplers import load_setup, prepare, run_chain, save_setup
 
 log = logging.getLogger(__name__)
@@ -73,22 +74,29 @@ def prepare_job(spec: ChainSpec, out: str) -> None:
     save_setup(prepare(spec.case, spec.sampler), out)
 
 
+START_STAGE = 3  # the seed stream of a chain's dispersed start
+
+
 def pilot_job(spec: ChainSpec, chain: int, setup: str, out: str) -> None:
-    """The pilot: burn_in sweeps from the LP centre; it burns the chain in and plans its length."""
+    """The pilot: burn_in sweeps from a dispersed start (a random point far from the centre,
+    different per chain, so that R-hat sees a mode the burn-in did not forget); it burns the
+    chain in and plans its length."""
+    stored = load_setup(spec.case, setup)
+    start = dispersed_point(stored.hull, np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, START_STAGE)))
     ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
-                      setup=load_setup(spec.case, setup))
+                      setup=stored, start=start)
     write_atomic(ds, out)
 
 
 def plan_job(run: Run, pilots: list[str], out: str) -> None:
     """Chain length for every chain of a packing: fixed `sweeps`, or from the error target."""
     target = precision_target(run)
-    if target.active:
+    if run.targeted:
         plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
-                           run.sweeps, int(run.max_sweeps), run.batches)
-        log.info("%s: error target %s (relative %s) needs %.0f sweeps per chain; running %d%s", run.case.describe(),
-                 run.target_abs_err, run.target_rel_err, plan["required_sweeps"], plan["sweeps"],
-                 " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
+                           run.sweeps, int(run.max_sweeps), run.batches, run.target_ess)
+        log.info("%s: error target %s (relative %s) and ESS %s need %.0f sweeps per chain; running %d%s",
+                 run.case.describe(), run.target_abs_err, run.target_rel_err, run.target_ess,
+                 plan["required_sweeps"], plan["sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
     else:
         plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
     write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
@@ -106,9 +114,48 @@ def sample_job(spec: ChainSpec, chain: int, setup: str, pilot: str, plan: str, o
     write_atomic(ds, out)
 
 
-def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str) -> None:
-    """The response dataset of one case from its chains (and its baseline's)."""
-    ds = merge_chains(run.case, [xr.load_dataset(p) for p in loaded], [xr.load_dataset(p) for p in unloaded] or None,
+def extension_plan_job(run: Run, chains: list[str], out: str) -> None:
+    """Second planning round: extra sweeps per chain where the production chains missed the
+    error target, R-hat or ESS (0 where they met them, or without a target)."""
+    if run.targeted:
+        plan = plan_extension(run.case, [xr.load_dataset(p) for p in chains], precision_target(run),
+                              float(run.F_ref), run.shares, int(run.max_sweeps), run.target_ess)
+        log.info("%s: production chains rhat_max %.4f, bulk ESS %.0f, target met %s: extending each by %d sweeps%s",
+                 run.case.describe(), plan["rhat_max"], plan["ess_bulk_min"], plan["target_met"],
+                 plan["extra_sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
+    else:
+        plan = {"extra_sweeps": 0, "cap_hit": False}
+    write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
+
+
+def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan: str, out: str) -> None:
+    """The extension of one production chain: continues its last state with the same batch
+    size for the planned extra sweeps (an empty chain file when none are planned)."""
+    extra = int(json.loads(Path(plan).read_text())["extra_sweeps"])
+    done = xr.load_dataset(production)
+    if extra == 0:
+        empty = done.isel(batch=slice(0, 0))
+        empty.attrs.update(sweeps=0, cpu_seconds=0.0, stage=2)
+        write_atomic(empty, out)
+        return
+    batch_size = int(done.attrs["batch_size"])
+    ds = sample_chain(spec.case, spec.sampler, extra, 0, extra // batch_size, spec.seed, chain, quiet=False,
+                      start=done["state"].values, stage=2, setup=load_setup(spec.case, setup),
+                      attrs={"cap_hit": int(json.loads(Path(plan).read_text())["cap_hit"])})
+    write_atomic(ds, out)
+
+
+def _chains(production: list[str], extensions: list[str]) -> list[xr.Dataset]:
+    extensions = list(extensions) or [None] * len(production)
+    return [join_extension(xr.load_dataset(p), xr.load_dataset(e) if e else None)
+            for p, e in zip(production, extensions)]
+
+
+def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str, loaded_extensions=(),
+              unloaded_extensions=()) -> None:
+    """The response dataset of one case from its chains (and its baseline's), each joined
+    with its extension."""
+    ds = merge_chains(run.case, _chains(loaded, loaded_extensions), _chains(unloaded, unloaded_extensions) or None,
                       config=run.params(), target=precision_target(run), history=_history("merge_job"))
     write_atomic(ds, out)
 
@@ -154,8 +201,14 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
             a = d.attrs
             rows.append({"case": Case.from_attrs(a).name,
                          "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
-                         "ess_min": float(a["ess_min"]), "sampler": a["sampler"], "chains": int(a["chains"]),
-                         "sweeps": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
+                         "rhat_worst_ij": f"({int(a.get('rhat_worst_i', -1))}, {int(a.get('rhat_worst_j', -1))})",
+                         "rhat_worst_chains": a.get("rhat_worst_chains", ""),
+                         "ess_bulk_min": float(a.get("ess_bulk_min", a["ess_min"])),
+                         "ess_tail_min": float(a.get("ess_tail_min", np.nan)),
+                         "ess_worst_ij": f"({int(a.get('ess_worst_i', -1))}, {int(a.get('ess_worst_j', -1))})",
+                         "ess_worst_chains": a.get("ess_worst_chains", ""),
+                         "sampler": a["sampler"], "chains": int(a["chains"]),
+                         "sweeps_per_chain": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
                          "max_G_err": float(d.G_err.max()),
                          "target_abs_err": float(a.get("target_abs_err", np.nan)),
                          "target_rel_err": float(a.get("target_rel_err", np.nan)),

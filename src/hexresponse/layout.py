@@ -24,8 +24,10 @@ RESPONSE_VARIABLES = {
     "W_err": ("one standard error of W", FORCE_UNIT),
     "W0": ("mean vertical force passed down, unloaded (F = 0)", FORCE_UNIT),
     "W0_err": ("one standard error of W0", FORCE_UNIT),
-    "rhat": ("split R-hat of the batch means of W, loaded chains", DIMENSIONLESS),
+    "rhat": ("rank-normalised split R-hat of the batch means of W, loaded chains", DIMENSIONLESS),
     "ess": ("effective number of independent sweeps, var(W) / W_err^2", DIMENSIONLESS),
+    "ess_bulk": ("bulk ESS of the batch means of W, loaded chains (rank-normalised)", DIMENSIONLESS),
+    "ess_tail": ("tail ESS of the batch means of W, loaded chains (5% and 95% quantiles)", DIMENSIONLESS),
     "tau": ("integrated autocorrelation time of W by batch means, in sweeps", DIMENSIONLESS),
     "i": ("layer, 0 on top", DIMENSIONLESS),
     "j": ("column within the layer, 0 on the left", DIMENSIONLESS),
@@ -60,6 +62,12 @@ class Layout:
 
     def chain(self, packing: str = "{packing}", chain="{chain}") -> str:
         return self._path("chains", packing, f"chain{chain}.nc")
+
+    def extension_plan(self, packing: str = "{packing}") -> str:
+        return self._path("chains", packing, "extension_plan.json")
+
+    def extension(self, packing: str = "{packing}", chain="{chain}") -> str:
+        return self._path("chains", packing, f"extension{chain}.nc")
 
     def state(self) -> str:
         return self._path("state", "fig1_state.nc")

@@ -19,7 +19,7 @@ from .case import Case
 from .exact import exact_response
 from .io import provenance, response_dataset
 from .samplers import ChainResult, run_chain
-from .statistics import ESS_LIMIT, RHAT_LIMIT, converged, summarise
+from .statistics import ESS_LIMIT, RHAT_LIMIT, Convergence, converged, summarise
 
 
 class NotConvergedWarning(UserWarning):
@@ -88,31 +88,96 @@ class PrecisionTarget:
 PLAN_SAFETY = 1.25   # pilot error estimates are noisy: plan a quarter more
 
 
+def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
+                   ess_of_data: np.ndarray) -> float:
+    """Sweeps per chain at which the merged chains meet the error target and the ESS target
+    on every grain, scaling errors as 1/sqrt(n) and ESS as n from data of n_data sweeps per chain."""
+    need = 0.0
+    if target.active:
+        W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
+        wanted = np.isfinite(W_target) & s.informative
+        if wanted.any():
+            need = float(np.max((s.err[wanted] / W_target[wanted]) ** 2)) * n_data
+    if ess_wanted:
+        ess = ess_of_data[s.informative]
+        ess = ess[np.isfinite(ess)]
+        if ess.size:
+            need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
+    return need * PLAN_SAFETY
+
+
 def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
-                min_sweeps: int, max_sweeps: int, batches: int) -> dict:
-    """Sweeps per chain so that the merged standard error of G meets `target` on every grain.
+                min_sweeps: int, max_sweeps: int, batches: int, ess_wanted: float | None = None) -> dict:
+    """First planning round: sweeps per chain so that the merged chains meet `target` on every
+    grain's G and have an ESS of at least `ess_wanted` on every grain.
 
     G = (W - W0)/F_ref: the error budget F_ref * wanted / sqrt(shares) goes to W (shares = 2
     when a loaded and an unloaded W share it). From the second half of the pilots (the first
     is burn-in): err(n) = err_pilot * sqrt(n_pilot / n), err = max(within-chain batch means,
-    spread of chain means), as in the merge. Returns the sweeps (a multiple of batches, within
-    [min_sweeps, max_sweeps]), the sweeps the target needs and whether the cap binds.
+    spread of chain means), as in the merge, and ESS(n) = ESS_pilot * n / n_pilot with the
+    pilot's ESS = var(W) / err^2 (the spread of the chains counts). Returns the sweeps (a
+    multiple of batches, within [min_sweeps, max_sweeps]), the sweeps needed, and whether the
+    cap binds.
     """
     pk = case.packing
     half = [pk.from_grid(ds["W_batch"].values)[ds.sizes["batch"] // 2:] for ds in pilots]
     batch_size = int(pilots[0].attrs["batch_size"])
     s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
     n_pilot = half[0].shape[0] * batch_size
-    need = 0.0
-    if target.active:
-        W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
-        wanted = np.isfinite(W_target) & s.informative
-        if wanted.any():
-            need = float(np.max((s.err[wanted] / W_target[wanted]) ** 2)) * n_pilot * PLAN_SAFETY
+    need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess)
     sweeps = int(min(max(need, min_sweeps), max_sweeps))
     sweeps = -(-sweeps // batches) * batches
     return {"sweeps": sweeps, "required_sweeps": need, "cap_hit": bool(need > max_sweeps),
             "pilot_sweeps_used": int(n_pilot)}
+
+
+def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
+                   max_sweeps: int, ess_wanted: float | None = None) -> dict:
+    """Second planning round, from the production chains: extra sweeps per chain (a multiple
+    of their batch size, so the extension's batches join theirs) when they missed the error
+    target, R-hat or the ESS target; 0 when they met all. The total stays within max_sweeps."""
+    s = _stack(chains, case)
+    done = int(chains[0].attrs["sweeps"])
+    batch_size = int(chains[0].attrs["batch_size"])
+    verdict = converged(s)
+    met = target.check(s.mean / F_ref, s.err / F_ref * np.sqrt(shares))[0] if target.active else True
+    plan = {"extra_sweeps": 0, "production_sweeps": done, "required_sweeps": float(done), "cap_hit": False,
+            "rhat_max": verdict.rhat_max, "ess_bulk_min": verdict.ess_bulk_min, "target_met": bool(met)}
+    if verdict.ok and met and (not ess_wanted or verdict.ess_bulk_min >= ess_wanted):
+        return plan
+    # ESS of the production series, in units of its own length; R-hat's noise falls as 1/ESS
+    need = _sweeps_needed(s, done, target, F_ref, shares, ess_wanted or 0.0, s.ess_bulk)
+    if not verdict.ok and verdict.rhat_max > 1.0:
+        # R-hat - 1 scales as 1/n for a mode that mixes within the chains: grow until it is under the limit
+        need = max(need, done * (verdict.rhat_max - 1.0) / (RHAT_LIMIT - 1.0))
+    extra = max(0.0, need - done)
+    room = max(0, max_sweeps - done)
+    extra = int(min(extra, room))
+    extra = -(-extra // batch_size) * batch_size
+    if extra > room:
+        extra = room // batch_size * batch_size
+    plan.update(extra_sweeps=int(extra), required_sweeps=float(need), cap_hit=bool(need > max_sweeps))
+    return plan
+
+
+def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.Dataset:
+    """One chain from its production run and its extension (same batch size): batches
+    concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added."""
+    if extension is None or extension.sizes.get("batch", 0) == 0:
+        return production
+    if int(extension.attrs["batch_size"]) != int(production.attrs["batch_size"]):
+        raise ValueError("an extension must keep its chain's batch size")
+    n1, n2 = int(production.attrs["sweeps"]), int(extension.attrs["sweeps"])
+    m1, m2 = production["W_batch"].mean("batch"), extension["W_batch"].mean("batch")
+    m = (n1 * m1 + n2 * m2) / (n1 + n2)
+    W_var = (n1 * (production["W_var"] + m1 ** 2) + n2 * (extension["W_var"] + m2 ** 2)) / (n1 + n2) - m ** 2
+    batches = xr.concat([production["W_batch"], extension["W_batch"]], dim="batch")
+    joined = xr.Dataset({"W_batch": batches.assign_coords(batch=np.arange(batches.sizes["batch"])),
+                         "W_var": W_var.clip(min=0.0), "state": extension["state"]}, attrs=dict(production.attrs))
+    joined.attrs.update(sweeps=n1 + n2, cpu_seconds=float(production.attrs["cpu_seconds"])
+                        + float(extension.attrs["cpu_seconds"]), extension_sweeps=n2,
+                        cap_hit=int(int(production.attrs.get("cap_hit", 0)) or int(extension.attrs.get("cap_hit", 0))))
+    return joined
 
 
 def _stack(chains: list[xr.Dataset], case: Case):
@@ -131,30 +196,43 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
     """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
     s = _stack(loaded, case)
     n = case.packing.n_grains
+    verdict = converged(s)
+    verdicts = {"loaded": verdict}
     if case.p2 > 0:
         if not unloaded:
             raise ValueError(f"{case.describe()}: p2 > 0 needs the unloaded (F = 0) chains")
         s0 = _stack(unloaded, case.unloaded())
         W0, W0_err = s0.mean, s0.err
-        ok0, rhat0, ess0 = converged(s0)
+        verdicts["baseline"] = converged(s0)
     else:
         W0, W0_err = np.zeros(n), np.zeros(n)
-        ok0, rhat0, ess0 = True, 1.0, float("inf")
-    ok, rhat_max, ess_min = converged(s)
-    rhat_max = float(np.nanmax([rhat_max, rhat0]))
-    ess_min = float(np.nanmin([ess_min, ess0]))
+    overall = Convergence.worst(*verdicts.values())
+    rhat_chains = max(verdicts, key=lambda k: np.nan_to_num(verdicts[k].rhat_max, nan=np.inf))
+    ess_chains = min(verdicts, key=lambda k: np.nan_to_num(verdicts[k].ess_bulk_min, nan=-np.inf))
+    pk = case.packing
+
+    def where(grain):
+        return (int(pk.layer_of[grain]), int(pk.column_of[grain])) if grain >= 0 else (-1, -1)
+
     first = loaded[0].attrs
     attrs = provenance(
-        history, sampler=first["sampler"], sweeps=int(first["sweeps"]), burn_in=int(first["burn_in"]),
+        history, sampler=first["sampler"], sweeps=int(first["sweeps"]),
+        baseline_sweeps=int(unloaded[0].attrs["sweeps"]) if case.p2 > 0 else 0, burn_in=int(first["burn_in"]),
         batch_size=int(first["batch_size"]), chains=len(loaded), seed=int(first["seed"]),
         seeds=[json.loads(ds.attrs["seed_entropy"]) + json.loads(ds.attrs["seed_spawn_key"])
                for ds in loaded + list(unloaded or [])],
-        rhat_max=rhat_max, ess_min=ess_min, converged=int(ok and ok0),
+        rhat_max=overall.rhat_max, ess_min=overall.ess_bulk_min, ess_bulk_min=overall.ess_bulk_min,
+        ess_tail_min=overall.ess_tail_min, converged=int(overall.ok),
+        rhat_worst_i=where(overall.rhat_worst)[0], rhat_worst_j=where(overall.rhat_worst)[1],
+        rhat_worst_chains=rhat_chains, ess_worst_i=where(overall.ess_worst)[0],
+        ess_worst_j=where(overall.ess_worst)[1], ess_worst_chains=ess_chains,
+        rhat_limit=RHAT_LIMIT, ess_limit=ESS_LIMIT,
         acceptance=float(np.mean([ds.attrs["acceptance"] for ds in loaded])),
         cpu_seconds=float(sum(ds.attrs["cpu_seconds"] for ds in loaded + list(unloaded or []))),
         config=config or {})
     ds = response_dataset(case, s.mean, s.err, W0, W0_err, attrs,
-                          extra_vars={"rhat": s.rhat, "ess": s.ess, "tau": s.tau})
+                          extra_vars={"rhat": s.rhat, "ess": s.ess, "ess_bulk": s.ess_bulk, "ess_tail": s.ess_tail,
+                                      "tau": s.tau})
     target = target or PrecisionTarget()
     G, G_err = case.packing.from_grid(ds.G.values), case.packing.from_grid(ds.G_err.values)
     met, worst = target.check(G, G_err)
@@ -167,10 +245,11 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
                       f"target (abs {target.abs_err}, rel {target.rel_err})"
                       + ("; the sweep cap max_sweeps was hit" if ds.attrs["cap_hit"] else ""),
                       TargetMissedWarning, stacklevel=2)
-    if warn and not (ok and ok0):
-        warnings.warn(f"{case.describe()} has NOT converged: rhat_max={rhat_max:.4f} (limit {RHAT_LIMIT}), "
-                      f"ess_min={ess_min:.0f} (limit {ESS_LIMIT:.0f}); run longer chains",
-                      NotConvergedWarning, stacklevel=2)
+    if warn and not overall.ok:
+        warnings.warn(f"{case.describe()} has NOT converged: rhat_max={overall.rhat_max:.4f} (limit {RHAT_LIMIT}) "
+                      f"at grain {where(overall.rhat_worst)} of the {rhat_chains} chains, bulk ess_min="
+                      f"{overall.ess_bulk_min:.0f} (limit {ESS_LIMIT:.0f}) at grain {where(overall.ess_worst)} of the "
+                      f"{ess_chains} chains; run longer chains", NotConvergedWarning, stacklevel=2)
     return ds
 
 
@@ -178,5 +257,5 @@ def exact_dataset(case: Case, history: str | None = None) -> xr.Dataset:
     result = exact_response(case.packing, case.loads)
     zeros = np.zeros(case.packing.n_grains)
     attrs = provenance(history, sampler="exact", sweeps=0, chains=0, seed=0, rhat_max=1.0, ess_min=float("inf"),
-                       converged=1)
+                       ess_bulk_min=float("inf"), ess_tail_min=float("inf"), converged=1)
     return response_dataset(case, result["W"], zeros, result["W0"], zeros, attrs)

@@ -1,34 +1,55 @@
 """Error bars and convergence diagnostics from batch means of independent chains.
 
-Conventions follow arviz (split R-hat; ESS by Geyer's initial monotone sequence on
-chain-averaged autocorrelations) and emcee (integrated autocorrelation time tau in
-sweeps, here by batch means: tau = batch_size * var(batch means) / var(W)).
+Diagnostics follow Vehtari, Gelman, Simpson, Carpenter and Buerkner, "Rank-normalization,
+folding, and localization: an improved R-hat", Bayesian Analysis 16, 667 (2021), as arviz
+computes them, applied to every grain's series of batch means:
+- `rhat`: rank-normalised split R-hat, the larger of the bulk value (R-hat of the normal
+  scores of the ranks of the split chains) and the tail value (the same on |x - median|);
+- `ess_bulk`: the ESS of those normal scores; `ess_tail`: the smaller ESS of the indicators
+  x <= q05 and x <= q95. Each ESS uses Geyer's initial monotone sequence on the
+  chain-averaged autocorrelation (`_ess`), in units of the series' draws (batch means).
+Public functions are thin over the private estimators. The integrated autocorrelation time
+tau in sweeps is emcee's, by batch means: tau = batch_size * var(batch means) / var(W).
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
+from scipy.special import ndtri
+from scipy.stats import rankdata
 
 RHAT_LIMIT = 1.01
-ESS_LIMIT = 100.0
+ESS_LIMIT = 400.0   # bulk ESS on every fluctuating grain (Vehtari et al.: 100 per chain, 4 chains)
 
 
-def split_rhat(draws: np.ndarray) -> np.ndarray:
-    """Split R-hat of draws shaped (chains, draws, ...)."""
-    draws = np.asarray(draws, dtype=float)
-    n = draws.shape[1] // 2
-    halves = np.concatenate([draws[:, :n], draws[:, -n:]], axis=0)
-    chain_mean = halves.mean(axis=1)
-    within = halves.var(axis=1, ddof=1).mean(axis=0)
-    between = n * chain_mean.var(axis=0, ddof=1)
-    var_hat = (n - 1) / n * within + between / n
+# --- private estimators: draws shaped (chains, draws, k), one column per series ------------
+def _split_chains(x: np.ndarray) -> np.ndarray:
+    """Each chain cut into its first and last halves (the middle draw dropped when odd)."""
+    half = x.shape[1] // 2
+    return np.concatenate([x[:, :half], x[:, x.shape[1] - half:]], axis=0)
+
+
+def _z_scale(x: np.ndarray) -> np.ndarray:
+    """Normal scores of the ranks over all chains and draws, per column (ties share a rank)."""
+    chains, draws = x.shape[:2]
+    flat = x.reshape(chains * draws, -1)
+    ranks = rankdata(flat, axis=0, method="average")
+    return ndtri((ranks - 0.375) / (flat.shape[0] + 0.25)).reshape(x.shape)
+
+
+def _rhat_classic(x: np.ndarray) -> np.ndarray:
+    """Gelman-Rubin R-hat of chains already split (arviz's `_rhat`)."""
+    n = x.shape[1]
+    between = n * x.mean(axis=1).var(axis=0, ddof=1)
+    within = x.var(axis=1, ddof=1).mean(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.sqrt(var_hat / within)
+        return np.sqrt((between / within + n - 1) / n)
 
 
 def _autocovariance(x: np.ndarray) -> np.ndarray:
-    """Autocovariance along axis 1 of x (chains, draws), by FFT."""
+    """Autocovariance along axis 1 of x (chains, draws, ...), by FFT, normalised by n."""
     n = x.shape[1]
     centred = x - x.mean(axis=1, keepdims=True)
     size = 2 ** int(np.ceil(np.log2(2 * n)))
@@ -37,63 +58,134 @@ def _autocovariance(x: np.ndarray) -> np.ndarray:
     return acov / n
 
 
-def ess(draws: np.ndarray) -> float:
-    """Effective sample size of a scalar series shaped (chains, draws), arviz/Stan style."""
-    draws = np.asarray(draws, dtype=float)
-    m, n = draws.shape
-    acov = _autocovariance(draws)
-    chain_var = acov[:, 0] * n / (n - 1)
-    within = chain_var.mean()
-    var_hat = within * (n - 1) / n
-    if m > 1:
-        var_hat += draws.mean(axis=1).var(ddof=1)
-    if not var_hat > 0:
-        return float("nan")
-    rho = 1.0 - (within - acov.mean(axis=0)) / var_hat
-    rho[0] = 1.0
-    # Geyer: sum pairs while positive, made monotone
-    pairs = rho[:-1:2] + rho[1::2] if n % 2 == 0 else rho[:-2:2] + rho[1:-1:2]
+@numba.njit(cache=True)
+def _geyer_tau(rho):
+    """tau = -1 + 2 sum rho_t by Geyer's initial positive, then monotone, sequence
+    (arviz's `_ess`); rho (n,) chain-averaged autocorrelation with rho[0] = 1."""
+    n = rho.shape[0]
+    rho_t = np.zeros(n)
+    rho_even = 1.0
+    rho_odd = rho[1]
+    rho_t[0] = rho_even
+    rho_t[1] = rho_odd
+    t = 1
+    while t < n - 3 and rho_even + rho_odd > 0.0:
+        rho_even = rho[t + 1]
+        rho_odd = rho[t + 2]
+        if rho_even + rho_odd >= 0.0:
+            rho_t[t + 1] = rho_even
+            rho_t[t + 2] = rho_odd
+        t += 2
+    max_t = t - 2
+    if rho_even > 0.0:
+        rho_t[max_t + 1] = rho_even
+    t = 1
+    while t <= max_t - 2:
+        if rho_t[t + 1] + rho_t[t + 2] > rho_t[t - 1] + rho_t[t]:
+            rho_t[t + 1] = (rho_t[t - 1] + rho_t[t]) / 2.0
+            rho_t[t + 2] = rho_t[t + 1]
+        t += 2
     total = 0.0
-    previous = np.inf
-    for p in pairs:
-        if p <= 0:
-            break
-        p = min(p, previous)
-        total += p
-        previous = p
-    tau = -1.0 + 2.0 * total
-    return float(m * n / max(tau, 1.0 / np.log10(m * n)))
+    for s in range(max_t + 1):
+        total += rho_t[s]
+    return -1.0 + 2.0 * total + rho_t[max_t + 1]
 
 
-def ess_per_series(draws: np.ndarray) -> np.ndarray:
-    """ESS of every column of draws shaped (chains, draws, k)."""
-    return np.array([ess(draws[:, :, k]) for k in range(draws.shape[2])])
+def _ess(x: np.ndarray) -> np.ndarray:
+    """ESS of every column of x (chains, draws, k); NaN where the series does not vary."""
+    chains, n = x.shape[:2]
+    acov = _autocovariance(x)
+    mean_var = acov[:, 0].mean(axis=0) * n / (n - 1.0)
+    var_plus = mean_var * (n - 1.0) / n
+    if chains > 1:
+        var_plus = var_plus + x.mean(axis=1).var(axis=0, ddof=1)
+    out = np.full(x.shape[2], np.nan)
+    total = chains * n
+    for k in np.flatnonzero(var_plus > 0):
+        rho = 1.0 - (mean_var[k] - acov[:, :, k].mean(axis=0)) / var_plus[k]
+        rho[0] = 1.0
+        out[k] = total / max(_geyer_tau(rho), 1.0 / np.log10(total))
+    return out
+
+
+def _as_columns(draws) -> np.ndarray:
+    draws = np.asarray(draws, dtype=float)
+    return draws.reshape(draws.shape[0], draws.shape[1], -1)
+
+
+# --- public diagnostics: draws shaped (chains, draws) or (chains, draws, k) ----------------
+def rhat(draws) -> np.ndarray:
+    """Rank-normalised split R-hat, max(bulk, tail), per column."""
+    split = _split_chains(_as_columns(draws))
+    bulk = _rhat_classic(_z_scale(split))
+    tail = _rhat_classic(_z_scale(np.abs(split - np.median(split, axis=(0, 1)))))
+    return np.fmax(bulk, tail)
+
+
+def ess_bulk(draws) -> np.ndarray:
+    """Bulk ESS (of the rank-normalised split chains), per column."""
+    return _ess(_z_scale(_split_chains(_as_columns(draws))))
+
+
+def ess_tail(draws) -> np.ndarray:
+    """Tail ESS: the smaller ESS of the 5% and 95% quantile indicators, per column."""
+    x = _as_columns(draws)
+    lo, hi = np.quantile(x.reshape(-1, x.shape[2]), [0.05, 0.95], axis=0)
+    return np.fmin(_ess(_split_chains((x <= lo).astype(float))), _ess(_split_chains((x <= hi).astype(float))))
+
+
+def split_rhat(draws) -> np.ndarray:
+    """The classic split R-hat (no rank normalisation), per column."""
+    return _rhat_classic(_split_chains(_as_columns(draws)))
+
+
+def ess(draws) -> float:
+    """Classic ESS of one scalar series shaped (chains, draws), no splitting or ranks."""
+    return float(_ess(_as_columns(draws))[0])
+
+
+ERROR_BATCHES = 32     # coarse batches per chain for the within-chain error
+DIAGNOSTIC_CHUNK = 512  # grains per block of the diagnostics (bounds their memory)
 
 
 @dataclass
 class ChainSummary:
+    """Per grain: the mean of W over C chains, its error and the diagnostics."""
+
     mean: np.ndarray
-    err: np.ndarray          # one standard error of the mean
-    err_within: np.ndarray   # from batch means within chains
+    err: np.ndarray          # one standard error of the mean: max(err_within, err_between)
+    err_within: np.ndarray   # from 32 coarse batch means per chain
     err_between: np.ndarray  # from the spread of chain means
-    rhat: np.ndarray
+    rhat: np.ndarray         # rank-normalised split R-hat of the batch-means series
     ess: np.ndarray          # effective number of independent sweeps, var(W) / err^2
-    ess_batches: np.ndarray  # arviz-style ESS of the batch-means series
-    tau: np.ndarray          # integrated autocorrelation time in sweeps (batch means)
+    ess_bulk: np.ndarray     # bulk ESS of the batch-means series
+    ess_tail: np.ndarray     # tail ESS of the batch-means series
+    tau: np.ndarray          # integrated autocorrelation time in sweeps (coarse batch means)
     informative: np.ndarray  # grains whose W fluctuates at all
+
+
+def _coarse(batch_means: np.ndarray, groups: int) -> np.ndarray:
+    """Means of `groups` consecutive equal blocks of batches along axis 1."""
+    C, B = batch_means.shape[:2]
+    groups = min(groups, B)
+    size = B // groups
+    return batch_means[:, :groups * size].reshape(C, groups, size, -1).mean(axis=2)
 
 
 def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> ChainSummary:
     """Combine batch means (chains, batches, grains) and per-sweep variances (chains, grains).
 
-    The error is the larger of the within-chain batch-means error and the spread of the
-    chain means, so a slow mode that batch means miss still shows.
+    The error is the larger of the within-chain batch-means error (on 32 coarse batches per
+    chain, each many autocorrelation times long) and the spread of the chain means, so a slow
+    mode that batch means miss still shows. The diagnostics use every stored batch.
     """
     batch_means = np.asarray(batch_means, dtype=float)
     C, B, n_grains = batch_means.shape
     mean = batch_means.mean(axis=(0, 1))
-    var_batches = batch_means.var(axis=1, ddof=1).mean(axis=0) if B > 1 else np.zeros(n_grains)
-    err_within = np.sqrt(var_batches / (C * B))
+    coarse = _coarse(batch_means, ERROR_BATCHES)
+    K = coarse.shape[1]
+    var_coarse = coarse.var(axis=1, ddof=1).mean(axis=0) if K > 1 else np.zeros(n_grains)
+    err_within = np.sqrt(var_coarse / (C * K))
     err_between = np.sqrt(batch_means.mean(axis=1).var(axis=0, ddof=1) / C) if C > 1 else np.zeros(n_grains)
     err = np.maximum(err_within, err_between)
     sigma2 = np.asarray(W_var, dtype=float).mean(axis=0)
@@ -102,26 +194,54 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
     # (the top layer, forced values) carry no statistics
     informative = (sigma2 > (1e-6 * scale) ** 2) & (err > 1e-9 * scale)
     with np.errstate(invalid="ignore", divide="ignore"):
-        tau = np.where(informative, batch_size * var_batches / sigma2, np.nan)
+        tau = np.where(informative, batch_size * (B // K) * var_coarse / sigma2, np.nan)
         ess_sweeps = np.where(informative, sigma2 / err ** 2, np.nan)
-    rhat = np.full(n_grains, np.nan)
-    ess_b = np.full(n_grains, np.nan)
-    if C > 1 and B >= 4 and informative.any():
-        rhat[informative] = split_rhat(batch_means[:, :, informative])
-        ess_b[informative] = ess_per_series(batch_means[:, :, informative])
-    return ChainSummary(mean, err, err_within, err_between, rhat, ess_sweeps, ess_b, tau, informative)
+    diagnostics = {name: np.full(n_grains, np.nan) for name in ("rhat", "ess_bulk", "ess_tail")}
+    if C > 1 and B >= 4:
+        grains = np.flatnonzero(informative)
+        for block in np.array_split(grains, max(1, -(-grains.size // DIAGNOSTIC_CHUNK))):
+            if block.size:
+                series = batch_means[:, :, block]
+                diagnostics["rhat"][block] = rhat(series)
+                diagnostics["ess_bulk"][block] = ess_bulk(series)
+                diagnostics["ess_tail"][block] = ess_tail(series)
+    return ChainSummary(mean, err, err_within, err_between, diagnostics["rhat"], ess_sweeps,
+                        diagnostics["ess_bulk"], diagnostics["ess_tail"], tau, informative)
 
 
-def converged(summary: ChainSummary) -> tuple[bool, float, float]:
-    """(converged, rhat_max, ess_min) over the informative grains."""
-    inf = summary.informative
-    if not inf.any():
-        return True, 1.0, float("inf")
-    rhat_max = float(np.nanmax(summary.rhat[inf])) if np.isfinite(summary.rhat[inf]).any() else float("nan")
-    has_ess = np.isfinite(summary.ess_batches[inf]).any()
-    ess_min = float(np.nanmin(summary.ess_batches[inf])) if has_ess else float("nan")
-    ok = bool(np.isfinite(rhat_max) and rhat_max <= RHAT_LIMIT and np.isfinite(ess_min) and ess_min >= ESS_LIMIT)
-    return ok, rhat_max, ess_min
+@dataclass(frozen=True)
+class Convergence:
+    """The verdict on a set of chains, judged on their worst grain."""
+
+    ok: bool
+    rhat_max: float
+    ess_bulk_min: float
+    ess_tail_min: float
+    rhat_worst: int    # grain with the largest R-hat (-1: none)
+    ess_worst: int     # grain with the smallest bulk ESS (-1: none)
+
+    @staticmethod
+    def worst(*verdicts: Convergence) -> Convergence:
+        """The combined verdict of several sets (the loaded chains and their baseline)."""
+        by_rhat = max(verdicts, key=lambda v: -np.inf if np.isnan(v.rhat_max) else v.rhat_max)
+        by_ess = min(verdicts, key=lambda v: np.inf if np.isnan(v.ess_bulk_min) else v.ess_bulk_min)
+        return Convergence(all(v.ok for v in verdicts), by_rhat.rhat_max, by_ess.ess_bulk_min,
+                           float(np.nanmin([v.ess_tail_min for v in verdicts])), by_rhat.rhat_worst,
+                           by_ess.ess_worst)
+
+
+def converged(summary: ChainSummary) -> Convergence:
+    """R-hat <= RHAT_LIMIT and bulk ESS >= ESS_LIMIT on every informative grain."""
+    inf = np.flatnonzero(summary.informative)
+    if not inf.size:
+        return Convergence(True, 1.0, float("inf"), float("inf"), -1, -1)
+    r, e, t = summary.rhat[inf], summary.ess_bulk[inf], summary.ess_tail[inf]
+    if not (np.isfinite(r).any() and np.isfinite(e).any()):
+        return Convergence(False, float("nan"), float("nan"), float("nan"), -1, -1)
+    worst_r, worst_e = int(inf[np.nanargmax(r)]), int(inf[np.nanargmin(e)])
+    rhat_max, ess_min = float(np.nanmax(r)), float(np.nanmin(e))
+    ok = bool(rhat_max <= RHAT_LIMIT and ess_min >= ESS_LIMIT and np.isfinite(r).all() and np.isfinite(e).all())
+    return Convergence(ok, rhat_max, ess_min, float(np.nanmin(t)), worst_r, worst_e)
 
 
 def response_and_error(W, W_err, W0, W0_err, F: float):

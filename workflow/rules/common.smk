@@ -30,10 +30,14 @@ def chain_files(packing):
     return expand(rules.sample_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 
 
-def baseline_files(case):
-    """The unloaded chains a case's G subtracts (none where p2 = 0: W0 is exactly 0)."""
+def extension_files(packing):
+    return expand(rules.extend_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+
+
+def baseline(case):
+    """The packing of the unloaded chains a case's G subtracts (None where p2 = 0: W0 is exactly 0)."""
     run = RUNS[case]
-    return chain_files(run.case.unloaded().name) if run.case.p2 > 0 else []
+    return run.case.unloaded().name if run.case.p2 > 0 else None
 
 
 def group_responses(group):

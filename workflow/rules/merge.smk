@@ -4,7 +4,9 @@
 rule merge_response:
     input:
         loaded=lambda w: chain_files(w.case),
-        unloaded=lambda w: baseline_files(w.case),
+        loaded_extensions=lambda w: extension_files(w.case),
+        unloaded=lambda w: chain_files(baseline(w.case)) if baseline(w.case) else [],
+        unloaded_extensions=lambda w: extension_files(baseline(w.case)) if baseline(w.case) else [],
     output:
         LAYOUT.response(),
     params:

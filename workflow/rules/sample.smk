@@ -1,7 +1,8 @@
 # One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
 # own, shared by every F of the same (N, P, p1, p2, wall).
-# setup (LP, directions) -> pilot (burn_in sweeps) -> plan (chain length: fixed, or from
-# the error target) -> chain.
+# setup (LP, directions) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain
+# length: fixed, or from the error and ESS targets) -> chain -> extension plan (a second
+# round where the chains missed a target) -> extension (possibly empty).
 
 
 rule prepare_packing:
@@ -66,6 +67,40 @@ rule sample_chain:
         runtime=chain_runtime(lambda run: run.max_sweeps or run.sweeps),
     script:
         "../scripts/sample_chain.py"
+
+
+rule plan_extension:
+    input:
+        chains=lambda w: chain_files(w.packing),
+    output:
+        LAYOUT.extension_plan(),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].params(),
+    log:
+        LAYOUT.log("sample", "{packing}/extension_plan"),
+    benchmark:
+        LAYOUT.benchmark("sample", "{packing}/extension_plan")
+    script:
+        "../scripts/plan_extension.py"
+
+
+rule extend_chain:
+    input:
+        setup=rules.prepare_packing.output[0],
+        chain=rules.sample_chain.output[0],
+        plan=rules.plan_extension.output[0],
+    output:
+        LAYOUT.extension(),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
+    log:
+        LAYOUT.log("sample", "{packing}/extension{chain}"),
+    benchmark:
+        LAYOUT.benchmark("sample", "{packing}/extension{chain}")
+    resources:
+        runtime=chain_runtime(lambda run: run.max_sweeps or run.sweeps),
+    script:
+        "../scripts/extend_chain.py"
 
 
 rule sample_state:

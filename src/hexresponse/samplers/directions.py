@@ -1,7 +1,7 @@
 """The move directions of the hit-and-run sampler: self-stresses of the packing.
 
 A self-stress v changes contact forces without unbalancing any grain (A v = 0), and is
-zero on every force that vanishes in every state. Four kinds, in the order a sweep uses them:
+zero on every force that vanishes in every state. Five kinds, in the order a sweep uses them:
 - wheels: around every grain with six grain neighbours, +1 on the six spokes and
   -1 on the six rim contacts (each grain of the rim is then balanced);
 - patch modes: around every grain that lacks a wheel (top and bottom rows, walls), a
@@ -11,6 +11,8 @@ zero on every force that vanishes in every state. Four kinds, in the order a swe
   floor and (about) -1 on the line down-right, closed by the row laterals, walls and
   floor they reach. They move load between the two lattice directions in one step,
   the slow mode of local moves (docs/performance.md);
+- wall strip modes: along each wall, in strips of L = 2, 4, 8, ... layers, the self-stress
+  that moves most load along the wall column; they mix the slow wall mode under pressure;
 - complement modes: an orthonormal basis of what wheels and patch modes leave out of
   the null space, computed once by sparse or dense linear algebra (none under pressure
   in every packing measured: wheels and patches span it).
@@ -82,16 +84,32 @@ def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
     return out
 
 
+def _local_null_space(system: ForceSystem, A, positive: np.ndarray, grains: set[int], reactions: dict):
+    """(support, basis): the forces that can be positive among the contacts between `grains`
+    and their wall and floor reactions, and an orthonormal basis (columns) of the
+    self-stresses supported there (a small dense SVD)."""
+    pk = system.packing
+    nb, slot = pk.neighbours, pk.contact_of_slot
+    support = {int(slot[a, k]) for a in grains for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in grains}
+    support.update(v for a in grains for v in reactions.get(a, []))
+    support = np.array(sorted(v for v in support if positive[v]), dtype=np.int64)
+    if support.size == 0:
+        return support, np.zeros((0, 0))
+    sub = A[:, support]
+    rows = np.unique(sub.nonzero()[0])
+    return support, scipy.linalg.null_space(sub[rows].toarray())
+
+
 def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
     """(n_modes, n_positive) self-stresses supported near each grain without a wheel.
 
     The patch is every grain within `radius` contacts of it; the support, the contacts
     between patch grains that can be positive and their wall and floor reactions; the
-    modes, an orthonormal basis of the null space of A on that support (a small dense SVD).
+    modes, an orthonormal basis of the null space of A on that support.
     """
     pk = system.packing
     A = system.A.tocsc()
-    nb, slot = pk.neighbours, pk.contact_of_slot
+    nb = pk.neighbours
     reactions = _reactions_of_grain(system)
     reduced = np.cumsum(positive) - 1
     cols, vals = [], []
@@ -100,17 +118,56 @@ def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> s
         for _ in range(radius):
             frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
             patch |= frontier
-        support = {int(slot[a, k]) for a in patch for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in patch}
-        support.update(v for a in patch for v in reactions.get(a, []))
-        support = np.array(sorted(v for v in support if positive[v]))
-        if support.size == 0:
-            continue
-        sub = A[:, support]
-        rows = np.unique(sub.nonzero()[0])
-        for mode in scipy.linalg.null_space(sub[rows].toarray()).T:
+        support, basis = _local_null_space(system, A, positive, patch, reactions)
+        for mode in basis.T:
             keep = np.abs(mode) > 1e-12
             cols.append(reduced[support[keep]])
             vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+    return _stack_rows(cols, vals, int(positive.sum()))
+
+
+STRIP_WIDTHS = ((3, 1), (8, 3), (16, 6))  # (grains per row in a wall strip, of which the wall band)
+
+
+def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) -> sp.csr_matrix:
+    """(n_modes, n_positive) self-stresses that move vertical load along a wall, at every scale.
+
+    A strip is the `width` grains next to one wall in layers a..a+L-1, for L = 2, 4, 8, ...
+    and the whole height, overlapping by half. Its mode is the self-stress supported in the
+    strip that changes most the load W carried by its wall band (the `band` grains next to the
+    wall): the projection of that observable's gradient onto the strip's null space. Under
+    pressure the load of the band against the grains beside it is the slowest variable of
+    local moves (docs/statistics.md).
+    """
+    pk = system.packing
+    A = system.A.tocsc()
+    W_map = system.W_map.tocsr()
+    reactions = _reactions_of_grain(system)
+    reduced = np.cumsum(positive) - 1
+    n_layers = pk.N + 1
+    lengths = sorted({min(2 ** k, n_layers) for k in range(1, int(np.ceil(np.log2(n_layers))) + 1)})
+    cols, vals = [], []
+    def columns(i, side, width):
+        n = pk.row_length(i)
+        return range(min(width, n)) if side == "left" else range(max(n - width, 0), n)
+
+    for side, (width, band), L in ((s, w, L) for s in ("left", "right") for w in widths for L in lengths):
+            for a in range(0, n_layers - L + 1, max(1, L // 2)):
+                layers = range(a, a + L)
+                strip = {pk.grain_index(i, j) for i in layers for j in columns(i, side, width)}
+                wall = [pk.grain_index(i, j) for i in layers for j in columns(i, side, band)]
+                support, basis = _local_null_space(system, A, positive, strip, reactions)
+                if basis.size == 0:
+                    continue
+                gradient = np.asarray(W_map[wall][:, support].sum(axis=0)).ravel()
+                mode = basis @ (basis.T @ gradient)
+                norm = np.linalg.norm(mode)
+                if norm < 1e-9:
+                    continue
+                mode /= norm
+                keep = np.abs(mode) > 1e-12
+                cols.append(reduced[support[keep]])
+                vals.append(mode[keep] / np.linalg.norm(mode[keep]))
     return _stack_rows(cols, vals, int(positive.sum()))
 
 
@@ -209,22 +266,29 @@ class DirectionSet:
     n_patch: int
     n_v: int
     n_boundary: int
+    n_strip: int = 0
+
+    @property
+    def sizes(self) -> list[int]:
+        """Directions per group, in the order they are stored and swept."""
+        return [self.n_wheels, self.n_patch, self.n_v, self.n_strip, self.n_boundary]
 
     @property
     def n_directions(self) -> int:
-        return self.n_wheels + self.n_patch + self.n_v + self.n_boundary
+        return sum(self.sizes)
 
     def groups(self) -> tuple[np.ndarray, np.ndarray]:
         """Group bounds and moves per sweep: each direction once on average, but only
         1/BOUNDARY_FRACTION of the dense boundary modes when V modes do the global mixing."""
-        sizes = [self.n_wheels, self.n_patch, self.n_v, self.n_boundary]
-        moves = sizes[:3] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
+        sizes = self.sizes
+        moves = sizes[:4] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
         return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
 
 
-def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True) -> DirectionSet:
-    """Wheels, patch modes, V modes and the dense complement; without patch modes the
-    complement is the whole dense boundary basis (the `hitandrun-local` benchmark variant)."""
+def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
+                  with_strip_modes: bool = True) -> DirectionSet:
+    """Wheels, patch modes, V modes, wall strip modes and the dense complement; without patch
+    modes the complement is the whole dense boundary basis (the `hitandrun-local` variant)."""
     system = hull.system
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
@@ -233,15 +297,17 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     wheels = wheels[keep][:, pos]
     patches = patch_modes(system, hull.positive) if with_local_modes else sp.csr_matrix((0, len(pos)))
     v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
-    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9)):
+    strips = strip_modes(system, hull.positive) if with_strip_modes else sp.csr_matrix((0, len(pos)))
+    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9),
+                             ("strip mode", strips, 1e-9)):
         if modes.shape[0]:
             residual = abs(A_sparse @ modes.T).max()
             if not residual < tol:
                 raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
     boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
-    all_dirs = sp.vstack([wheels, patches, v, sp.csr_matrix(boundary.T)]).tocsr()
+    all_dirs = sp.vstack([wheels, patches, v, strips, sp.csr_matrix(boundary.T)]).tocsr()
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(boundary.shape[1]))
+                        int(v.shape[0]), int(boundary.shape[1]), int(strips.shape[0]))

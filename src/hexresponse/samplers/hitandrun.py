@@ -143,4 +143,4 @@ class HitAndRunEngine:
     def extra(self):
         d = self.directions
         return {"n_wheels": d.n_wheels, "n_patch_modes": d.n_patch, "n_v_modes": d.n_v,
-                "n_complement_modes": d.n_boundary}
+                "n_strip_modes": d.n_strip, "n_complement_modes": d.n_boundary}

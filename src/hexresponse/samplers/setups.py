@@ -28,7 +28,8 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     directions = None
     if sampler == "hitandrun":
         options = options or {}
-        directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True))
+        directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
+                                   options.get("with_strip_modes", True))
     return Setup(hull, directions)
 
 
@@ -38,7 +39,7 @@ def save_setup(setup: Setup, path) -> None:
     d = setup.directions
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
-                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary]))
+                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary, d.n_strip]))
     with atomic_file(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
 
