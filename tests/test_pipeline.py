@@ -120,7 +120,8 @@ def test_presets_set_the_targets_and_baselines_budget_for_the_smallest_F():
     c = copy.deepcopy(PAPER)
     c["preset"] = "paper"
     runs = runs_from_config(c, feasibility=False)
-    assert {r.target_abs_err for r in runs} == {0.01} and {r.max_sweeps for r in runs} == {400000}
+    assert {r.target_abs_err for r in runs} == {0.005} and {r.max_sweeps for r in runs} == {400000}
+    assert {r.target_ess for r in runs} == {3000}
     p2_zero = [r for r in runs if r.case.p2 == 0][0].params()
     assert p2_zero["target_rel_err"] == 0.03 and p2_zero["shares"] == 1
     pressure = [r for r in runs if r.case.p2 > 0][0].params()

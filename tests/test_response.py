@@ -11,7 +11,9 @@ from hexresponse.response import (
     NotConvergedWarning,
     PrecisionTarget,
     TargetMissedWarning,
+    join_extension,
     merge_chains,
+    plan_extension,
     plan_sweeps,
     sample_chain,
 )
@@ -95,3 +97,47 @@ def test_response_dataset_follows_cf_conventions():
     for name in list(ds.data_vars) + list(ds.coords):
         assert {"long_name", "units"} <= set(ds[name].attrs), name
     assert ds.G.attrs["units"] == "1" and ds.W.attrs["units"] == "force"
+
+
+def test_plan_sweeps_asks_for_the_ess_target():
+    """Independent W: a pilot of C chains x n sweeps has an ESS of about C n on every grain,
+    so an ESS target of 8 C n needs about 8 n sweeps per chain."""
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pilots = _chains(case, [0.0] * 8, B=64, size=20)
+    n_used = 32 * 20
+    plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 32, 10 ** 6, 32, ess_wanted=8 * 8 * n_used)
+    # the worst grain of max(within, between) errors over 8 chains asks for up to ~2x more
+    assert 0.7 <= plan["required_sweeps"] / (8 * n_used * PLAN_SAFETY) <= 3.0
+
+
+def test_extension_round_is_empty_for_good_chains_and_sized_for_bad_ones():
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    good = _chains(case, [0.0] * 4)
+    plan = plan_extension(case, good, PrecisionTarget(abs_err=1.0), 1.0, 1, 10 ** 6)
+    assert plan["extra_sweeps"] == 0 and plan["target_met"]
+    bad = _chains(case, [0.0, 0.0, 0.0, 0.2])
+    plan = plan_extension(case, bad, PrecisionTarget(abs_err=1.0), 1.0, 1, 10 ** 6)
+    assert plan["extra_sweeps"] > 0 and plan["extra_sweeps"] % 2 == 0     # whole batches of 2 sweeps
+    capped = plan_extension(case, bad, PrecisionTarget(abs_err=1.0), 1.0, 1, 2048 + 100)
+    assert capped["extra_sweeps"] == 100 and capped["cap_hit"]
+
+
+def test_an_extension_joins_its_chain_as_one_longer_chain():
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pk = case.packing
+    rng = np.random.default_rng(3)
+    W = 1.0 + rng.normal(0.0, 0.1, (64 * 10, pk.n_grains)) + np.linspace(0, 0.3, 640)[:, None]
+
+    def chain(rows, stage):
+        batch = W[rows].reshape(-1, 10, pk.n_grains).mean(axis=1)
+        return xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
+                           "W_var": (("i", "j"), pk.to_grid(W[rows].var(axis=0))),
+                           "state": ("variable", np.full(3, float(stage)))},
+                          attrs={"batch_size": 10, "sweeps": W[rows].shape[0], "cpu_seconds": 1.0, "stage": stage})
+    joined = join_extension(chain(slice(0, 400), 1), chain(slice(400, 640), 2))
+    whole = chain(slice(0, 640), 1)
+    assert joined.sizes["batch"] == 64 and joined.attrs["sweeps"] == 640 and joined.attrs["cpu_seconds"] == 2.0
+    assert np.allclose(joined["W_batch"].values, whole["W_batch"].values, equal_nan=True)
+    assert np.allclose(joined["W_var"].values, whole["W_var"].values, equal_nan=True)
+    assert float(joined["state"][0]) == 2.0
+    assert join_extension(whole, whole.isel(batch=slice(0, 0))) is whole

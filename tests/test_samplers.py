@@ -89,6 +89,9 @@ def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_spac
     assert np.linalg.matrix_rank(np.vstack([wheels, v])) == null_dim
     patches = directions.patch_modes(case.system, hull.positive).toarray()
     assert patches.shape[0] > 0 and np.abs(A @ patches.T).max() < 1e-9
+    strips = directions.strip_modes(case.system, hull.positive).toarray()
+    assert strips.shape[0] > 0 and np.abs(A @ strips.T).max() < 1e-9
+    assert np.allclose(np.linalg.norm(strips, axis=1), 1.0)
     if p2 > 0:  # under pressure wheels and patches alone span it too (at p2 = 0 they need the complement)
         assert np.linalg.matrix_rank(np.vstack([wheels, patches])) == null_dim
 
@@ -110,3 +113,20 @@ def test_a_saved_setup_and_a_continued_pilot_give_the_same_chain_as_a_fresh_one(
     assert not np.array_equal(more.batch_means, pilot.batch_means)
     with pytest.raises(SamplerError, match="does not balance"):
         run_chain(case, sampler, 128, 0, 32, 5, 1, setup=setup, start=pilot.state * 2)
+
+
+@pytest.mark.parametrize("wall,p2,F", [("rigid", 0.0, 1.0), ("rigid", 1.0, 5.0), ("piston", 1.0, 5.0)])
+def test_dispersed_starts_are_exact_states_far_apart_and_reproducible(wall, p2, F):
+    from hexresponse.feasibility import analyse, dispersed_point
+    case = Case.build(5, 1.0, p2, F, right_wall=wall)
+    hull = analyse(case.system)
+    starts = [dispersed_point(hull, np.random.default_rng(k)) for k in (1, 2)]
+    for f in starts:
+        assert case.system.residual(f) < 1e-9 * max(1.0, F)
+        assert f[hull.positive].min() >= 0.1 * hull.margin * (1 - 1e-9) and np.all(f[~hull.positive] == 0)
+    assert np.array_equal(starts[0], dispersed_point(hull, np.random.default_rng(1)))
+    spread = np.abs(starts[0] - starts[1]).max()
+    assert spread > 10 * np.abs(starts[0] - hull.interior).min()
+    # a chain started there is exact too: it runs and keeps balance
+    r = run_chain(case, "hitandrun", 320, 0, 32, 1, 0, start=starts[0])
+    assert r.max_drift < 1e-9

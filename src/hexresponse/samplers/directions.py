@@ -84,20 +84,38 @@ def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
     return out
 
 
-def _local_null_space(system: ForceSystem, A, positive: np.ndarray, grains: set[int], reactions: dict):
-    """(support, basis): the forces that can be positive among the contacts between `grains`
-    and their wall and floor reactions, and an orthonormal basis (columns) of the
-    self-stresses supported there (a small dense SVD)."""
+def _local_support(system: ForceSystem, positive: np.ndarray, grains: set[int], reactions: dict) -> np.ndarray:
+    """The forces that can be positive among the contacts between `grains` and their wall and
+    floor reactions, sorted."""
     pk = system.packing
     nb, slot = pk.neighbours, pk.contact_of_slot
     support = {int(slot[a, k]) for a in grains for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in grains}
     support.update(v for a in grains for v in reactions.get(a, []))
-    support = np.array(sorted(v for v in support if positive[v]), dtype=np.int64)
+    return np.array(sorted(v for v in support if positive[v]), dtype=np.int64)
+
+
+def _local_null_space(system: ForceSystem, A, positive: np.ndarray, grains: set[int], reactions: dict):
+    """(support, basis): `_local_support` and an orthonormal basis (columns) of the
+    self-stresses supported there (a small dense SVD)."""
+    support = _local_support(system, positive, grains, reactions)
     if support.size == 0:
         return support, np.zeros((0, 0))
     sub = A[:, support]
     rows = np.unique(sub.nonzero()[0])
     return support, scipy.linalg.null_space(sub[rows].toarray())
+
+
+def _project_on_null_space(sub, vector: np.ndarray) -> np.ndarray:
+    """vector minus its component in the row space of the sparse `sub`: the self-stress
+    nearest to it on sub's support (sparse least squares; a dense SVD if that is inexact)."""
+    rows = np.unique(sub.nonzero()[0])
+    sub = sub[rows].tocsr()
+    y = spla.lsqr(sub.T, vector, atol=1e-15, btol=1e-15, iter_lim=50 * sub.shape[0])[0]
+    mode = vector - sub.T @ y
+    if np.abs(sub @ mode).max() > 1e-11 * max(1.0, np.linalg.norm(vector)):
+        basis = scipy.linalg.null_space(sub.toarray())
+        mode = basis @ (basis.T @ vector)
+    return mode
 
 
 def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
@@ -156,11 +174,11 @@ def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) 
                 layers = range(a, a + L)
                 strip = {pk.grain_index(i, j) for i in layers for j in columns(i, side, width)}
                 wall = [pk.grain_index(i, j) for i in layers for j in columns(i, side, band)]
-                support, basis = _local_null_space(system, A, positive, strip, reactions)
-                if basis.size == 0:
+                support = _local_support(system, positive, strip, reactions)
+                if support.size == 0:
                     continue
                 gradient = np.asarray(W_map[wall][:, support].sum(axis=0)).ravel()
-                mode = basis @ (basis.T @ gradient)
+                mode = _project_on_null_space(A[:, support], gradient)
                 norm = np.linalg.norm(mode)
                 if norm < 1e-9:
                     continue

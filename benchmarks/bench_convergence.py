@@ -1,0 +1,71 @@
+"""Convergence benchmark: the worst grain's R-hat and bulk ESS, and its FOM per CPU second,
+for each hit-and-run direction ingredient (and the paper's Metropolis at p2 = 0).
+
+Run by hand:  .venv/bin/python benchmarks/bench_convergence.py [--sweeps 16384] [--chains 4]
+Every variant runs the same chains (dispersed starts, burn-in, 1024 batches) side by side
+in one run, so the ratios compare like with like on a noisy machine. FOM of the worst grain:
+min over grains of bulk ESS / CPU seconds of all chains.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from hexresponse.case import Case
+from hexresponse.feasibility import dispersed_point
+from hexresponse.samplers import directions, prepare, run_chain
+from hexresponse.statistics import converged, summarise
+
+PRESSURE = Case.build(20, 1.0, 1.0, 10.0)
+P2_ZERO = Case.build(40, 2.0, 0.0, 1.0)
+# name: (case, sampler, direction options, strip widths)
+VARIANTS = {
+    "hitandrun, no strip modes": (PRESSURE, "hitandrun", {"with_strip_modes": False}, None),
+    "+ strips width 3": (PRESSURE, "hitandrun", {}, ((3, 1),)),
+    "+ strips width 3, 8": (PRESSURE, "hitandrun", {}, ((3, 1), (8, 3))),
+    "+ strips width 3, 8, 16 (default)": (PRESSURE, "hitandrun", {}, None),
+    "metropolis, p2 = 0, N = 40": (P2_ZERO, "metropolis", {}, None),
+}
+
+
+def _chain(args):
+    name, chain, sweeps, burn_in = args
+    case, sampler, options, widths = VARIANTS[name]
+    if widths is not None:
+        directions.STRIP_WIDTHS = widths
+    setup = prepare(case, sampler, options)
+    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, 3)))
+    return run_chain(case, sampler, sweeps, burn_in, 1024, 1, chain, start=start, setup=setup)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--sweeps", type=int, default=16384)
+    parser.add_argument("--burn-in", type=int, default=4000)
+    parser.add_argument("--chains", type=int, default=4)
+    args = parser.parse_args()
+    print(f"{'variant':<36} {'us/sweep':>8} {'rhat_max':>8} {'ess_bulk':>8} {'worst (i, j)':>12} "
+          f"{'FOM worst':>9} {'x first':>7}")
+    first = None
+    for name, (case, *_rest) in VARIANTS.items():
+        with ProcessPoolExecutor(2) as pool:
+            results = list(pool.map(_chain, [(name, c, args.sweeps, args.burn_in) for c in range(args.chains)]))
+        s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                      results[0].batch_size)
+        verdict = converged(s)
+        cpu = sum(r.cpu_seconds for r in results)
+        fom = verdict.ess_bulk_min / cpu
+        first = first or fom
+        pk = case.packing
+        g = verdict.ess_worst
+        print(f"{name:<36} {1e6 * cpu / (args.chains * args.sweeps):8.0f} {verdict.rhat_max:8.3f} "
+              f"{verdict.ess_bulk_min:8.0f} {str((int(pk.layer_of[g]), int(pk.column_of[g]))):>12} {fom:9.2f} "
+              f"{fom / first if case is PRESSURE else float('nan'):7.2f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
