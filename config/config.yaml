@@ -6,7 +6,7 @@
 # on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
 # long, and a second round extends the chains of a packing that still misses a target.
 # The preset picks the targets:
-#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 2000, capped at 16384 sweeps
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 2000, capped at 4e9 updates per chain
 #   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values, ESS >= 3000
 results_dir: results
 preset: quick
@@ -22,7 +22,7 @@ sampling:
   max_sweeps: 200000
 
 presets:
-  quick: {target_abs_err: 0.01, target_ess: 2000, max_sweeps: 16384}
+  quick: {target_abs_err: 0.01, target_ess: 2000, max_work: 4.0e+9}
   paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 3000, max_sweeps: 400000}
 
 cases:

@@ -26,6 +26,7 @@ $defs:
       target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
       target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0 cases)"}
       max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain, extensions included"}
+      max_work: {type: [number, "null"], exclusiveMinimum: 0, description: "cap on the planned grain or contact updates per chain (sweeps x the engine's work per sweep): cheap chains may run longer than costly ones"}
       target_ess: {type: [number, "null"], exclusiveMinimum: 0, description: "bulk ESS wanted on every grain; planned with the error target (docs/statistics.md)"}
   depth:
     type: number

@@ -93,6 +93,7 @@ class Run:
     F_ref: float | None = None            # G's F for the error budget (a baseline: the smallest sharing F)
     collapse_depths: tuple = ((), ())      # (interior, edge) depths, for the relative target
     target_ess: float | None = None        # bulk ESS wanted on every grain, planned with the error target
+    max_work: float | None = None          # cap on sweeps x work per sweep, per chain
 
     @property
     def name(self) -> str:
@@ -116,7 +117,7 @@ class Run:
             relative = self.target_rel_err is not None and self.case.p2 == 0
             p.update(target_abs_err=self.target_abs_err, target_rel_err=self.target_rel_err if relative else None,
                      max_sweeps=self.max_sweeps, F_ref=self.F_ref if self.F_ref is not None else self.case.F,
-                     shares=self.shares, target_ess=self.target_ess,
+                     shares=self.shares, target_ess=self.target_ess, max_work=self.max_work,
                      collapse_depths=[list(d) for d in self.collapse_depths] if relative else None)
         return p
 
@@ -126,7 +127,7 @@ class Run:
         depths = tuple(tuple(d) for d in p["collapse_depths"]) if p.get("collapse_depths") else ((), ())
         return cls(spec.case, spec.sampler, int(p["chains"]), int(p["sweeps"]), spec.burn_in, spec.batches, spec.seed,
                    p.get("target_abs_err"), p.get("target_rel_err"), p.get("max_sweeps"), p.get("F_ref"), depths,
-                   p.get("target_ess"))
+                   p.get("target_ess"), p.get("max_work"))
 
 
 def _settings(entry: dict, defaults: dict, label: str) -> dict:
@@ -179,7 +180,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         seen.add(case.name)
         runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
                         s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
-                        s.get("target_ess")))
+                        s.get("target_ess"), s.get("max_work")))
     return runs
 
 
@@ -192,7 +193,8 @@ def baselines(runs: list[Run]) -> dict[str, Run]:
             continue
         base = run.case.unloaded()
         candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed,
-                        run.target_abs_err, None, run.max_sweeps, run.case.F, target_ess=run.target_ess)
+                        run.target_abs_err, None, run.max_sweeps, run.case.F, target_ess=run.target_ess,
+                        max_work=run.max_work)
         old = out.get(base.name)
         if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
             out[base.name] = candidate

@@ -93,7 +93,7 @@ def plan_job(run: Run, pilots: list[str], out: str) -> None:
     target = precision_target(run)
     if run.targeted:
         plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
-                           run.sweeps, int(run.max_sweeps), run.batches, run.target_ess)
+                           run.sweeps, int(run.max_sweeps), run.batches, run.target_ess, run.max_work)
         log.info("%s: error target %s (relative %s) and ESS %s need %.0f sweeps per chain; running %d%s",
                  run.case.describe(), run.target_abs_err, run.target_rel_err, run.target_ess,
                  plan["required_sweeps"], plan["sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
@@ -119,7 +119,7 @@ def extension_plan_job(run: Run, chains: list[str], out: str) -> None:
     error target, R-hat or ESS (0 where they met them, or without a target)."""
     if run.targeted:
         plan = plan_extension(run.case, [xr.load_dataset(p) for p in chains], precision_target(run),
-                              float(run.F_ref), run.shares, int(run.max_sweeps), run.target_ess)
+                              float(run.F_ref), run.shares, int(run.max_sweeps), run.target_ess, run.max_work)
         log.info("%s: production chains rhat_max %.4f, bulk ESS %.0f, target met %s: extending each by %d sweeps%s",
                  run.case.describe(), plan["rhat_max"], plan["ess_bulk_min"], plan["target_met"],
                  plan["extra_sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")

@@ -106,8 +106,17 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
     return need * PLAN_SAFETY
 
 
+def sweep_cap(chain: xr.Dataset, max_sweeps: int, max_work: float | None) -> int:
+    """The most sweeps a chain may run: max_sweeps, and max_work / the engine's work per sweep
+    (recorded in every chain file; a deterministic count, so plans stay reproducible)."""
+    if not max_work:
+        return int(max_sweeps)
+    return int(min(max_sweeps, max_work / max(int(chain.attrs.get("work_per_sweep", 1)), 1)))
+
+
 def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
-                min_sweeps: int, max_sweeps: int, batches: int, ess_wanted: float | None = None) -> dict:
+                min_sweeps: int, max_sweeps: int, batches: int, ess_wanted: float | None = None,
+                max_work: float | None = None) -> dict:
     """First planning round: sweeps per chain so that the merged chains meet `target` on every
     grain's G and have an ESS of at least `ess_wanted` on every grain.
 
@@ -125,14 +134,15 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
     n_pilot = half[0].shape[0] * batch_size
     need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess)
-    sweeps = int(min(max(need, min_sweeps), max_sweeps))
+    cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
+    sweeps = int(min(max(need, min_sweeps), cap))
     sweeps = -(-sweeps // batches) * batches
-    return {"sweeps": sweeps, "required_sweeps": need, "cap_hit": bool(need > max_sweeps),
+    return {"sweeps": sweeps, "required_sweeps": need, "cap_hit": bool(need > cap), "cap": int(cap),
             "pilot_sweeps_used": int(n_pilot)}
 
 
 def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
-                   max_sweeps: int, ess_wanted: float | None = None) -> dict:
+                   max_sweeps: int, ess_wanted: float | None = None, max_work: float | None = None) -> dict:
     """Second planning round, from the production chains: extra sweeps per chain (a multiple
     of their batch size, so the extension's batches join theirs) when they missed the error
     target, R-hat or the ESS target; 0 when they met all. The total stays within max_sweeps."""
@@ -151,12 +161,13 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
         # R-hat - 1 scales as 1/n for a mode that mixes within the chains: grow until it is under the limit
         need = max(need, done * (verdict.rhat_max - 1.0) / (RHAT_LIMIT - 1.0))
     extra = max(0.0, need - done)
-    room = max(0, max_sweeps - done)
+    cap = sweep_cap(chains[0], max_sweeps, max_work)
+    room = max(0, cap - done)
     extra = int(min(extra, room))
     extra = -(-extra // batch_size) * batch_size
     if extra > room:
         extra = room // batch_size * batch_size
-    plan.update(extra_sweeps=int(extra), required_sweeps=float(need), cap_hit=bool(need > max_sweeps))
+    plan.update(extra_sweeps=int(extra), required_sweeps=float(need), cap_hit=bool(need > cap), cap=int(cap))
     return plan
 
 

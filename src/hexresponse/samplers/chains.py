@@ -136,4 +136,5 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     accepted, rejected, lateral = engine.tally()
     return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
                        wall, cpu, engine.max_drift, engine.state(),
-                       {"setup_cpu_seconds": setup_seconds, **engine.extra})
+                       {"setup_cpu_seconds": setup_seconds, "work_per_sweep": int(engine.work_per_sweep),
+                        **engine.extra})
