@@ -4,7 +4,8 @@ for each hit-and-run direction ingredient (and the paper's Metropolis at p2 = 0)
 Run by hand:  .venv/bin/python benchmarks/bench_convergence.py [--sweeps 16384] [--chains 4]
 Every variant runs the same chains (dispersed starts, burn-in, 1024 batches) side by side
 in one run, so the ratios compare like with like on a noisy machine. FOM of the worst grain:
-min over grains of bulk ESS / CPU seconds of all chains.
+min over grains of bulk ESS / CPU seconds of all chains; "x first" is the ratio to the first
+variant of the same case.
 """
 from __future__ import annotations
 
@@ -27,7 +28,10 @@ VARIANTS = {
     "+ strips width 3": (PRESSURE, "hitandrun", {}, ((3, 1),)),
     "+ strips width 3, 8": (PRESSURE, "hitandrun", {}, ((3, 1), (8, 3))),
     "+ strips width 3, 8, 16 (default)": (PRESSURE, "hitandrun", {}, None),
-    "metropolis, p2 = 0, N = 40": (P2_ZERO, "metropolis", {}, None),
+    "metropolis, uniform q (the paper's)": (P2_ZERO, "metropolis", {"proposal_scale": float("inf")}, None),
+    "metropolis, random walk near apex": (P2_ZERO, "metropolis", {}, None),
+    "metropolis, random walk, scale 1.2": (P2_ZERO, "metropolis", {"proposal_scale": 1.2}, None),
+    "metropolis, random walk, scale 5": (P2_ZERO, "metropolis", {"proposal_scale": 5.0}, None),
 }
 
 
@@ -38,7 +42,7 @@ def _chain(args):
         directions.STRIP_WIDTHS = widths
     setup = prepare(case, sampler, options)
     start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, 3)))
-    return run_chain(case, sampler, sweeps, burn_in, 1024, 1, chain, start=start, setup=setup)
+    return run_chain(case, sampler, sweeps, burn_in, 1024, 1, chain, start=start, setup=setup, options=options)
 
 
 def main() -> int:
@@ -46,11 +50,14 @@ def main() -> int:
     parser.add_argument("--sweeps", type=int, default=16384)
     parser.add_argument("--burn-in", type=int, default=4000)
     parser.add_argument("--chains", type=int, default=4)
+    parser.add_argument("--only", default="", help="run the variants whose name contains this")
     args = parser.parse_args()
     print(f"{'variant':<36} {'us/sweep':>8} {'rhat_max':>8} {'ess_bulk':>8} {'worst (i, j)':>12} "
           f"{'FOM worst':>9} {'x first':>7}")
-    first = None
+    first = {}
     for name, (case, *_rest) in VARIANTS.items():
+        if args.only not in name:
+            continue
         with ProcessPoolExecutor(2) as pool:
             results = list(pool.map(_chain, [(name, c, args.sweeps, args.burn_in) for c in range(args.chains)]))
         s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
@@ -58,12 +65,12 @@ def main() -> int:
         verdict = converged(s)
         cpu = sum(r.cpu_seconds for r in results)
         fom = verdict.ess_bulk_min / cpu
-        first = first or fom
+        first.setdefault(case.name, fom)
         pk = case.packing
         g = verdict.ess_worst
         print(f"{name:<36} {1e6 * cpu / (args.chains * args.sweeps):8.0f} {verdict.rhat_max:8.3f} "
               f"{verdict.ess_bulk_min:8.0f} {str((int(pk.layer_of[g]), int(pk.column_of[g]))):>12} {fom:9.2f} "
-              f"{fom / first if case is PRESSURE else float('nan'):7.2f}", flush=True)
+              f"{fom / first[case.name]:7.2f}", flush=True)
     return 0
 
 

@@ -130,3 +130,18 @@ def test_dispersed_starts_are_exact_states_far_apart_and_reproducible(wall, p2, 
     # a chain started there is exact too: it runs and keeps balance
     r = run_chain(case, "hitandrun", 320, 0, 32, 1, 0, start=starts[0])
     assert r.max_drift < 1e-9
+
+
+@pytest.mark.parametrize("N,P,p1,p2,F", [(3, 7, 2.0, 0.0, 1.0), (3, 7, 1.0, 0.0, 3.0), (2, 5, 1.0, 1.0, 3.0)])
+def test_random_walk_proposals_of_metropolis_are_exact(N, P, p1, p2, F):
+    """A small proposal scale puts every grain with a cone on the random-walk proposal; the
+    chain must still match the exact centroid (|z| <= 4)."""
+    case = Case.build(N, p1, p2, F, P=P)
+    exact = exact_response(case.packing, case.loads)["W"]
+    results = [run_chain(case, "metropolis", 16000, 1600, 64, 11, c, options={"proposal_scale": 0.5})
+               for c in range(4)]
+    assert results[0].extra["random_walk_grains"] > 0
+    s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                  results[0].batch_size)
+    z = (s.mean[s.informative] - exact[s.informative]) / s.err[s.informative]
+    assert np.abs(z).max() <= 4.0

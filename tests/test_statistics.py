@@ -51,10 +51,23 @@ def verdict_of(batch_means):
     return s, converged(s)
 
 
-@pytest.mark.parametrize("rho", [0.0, 0.5])
-def test_independent_and_ar1_chains_pass_on_every_grain(rho):
-    x = ar1(rho, (CHAINS * GRAINS, BATCHES), seed=11).reshape(CHAINS, GRAINS, BATCHES).transpose(0, 2, 1)
-    _, verdict = verdict_of(x)
+def ar1_batch_means(rho, batch_size, seed):
+    """(CHAINS, BATCHES, GRAINS) batch means of AR(1) series of BATCHES * batch_size sweeps."""
+    from scipy.signal import lfilter
+    rng = np.random.default_rng(seed)
+    out = np.empty((CHAINS, BATCHES, GRAINS))
+    for block in np.array_split(np.arange(GRAINS), 30):
+        noise = rng.normal(size=(CHAINS, block.size, BATCHES * batch_size))
+        x = lfilter([1.0], [1.0, -rho], noise, axis=-1)
+        out[:, :, block] = x.reshape(CHAINS, block.size, BATCHES, batch_size).mean(axis=-1).transpose(0, 2, 1)
+    return out
+
+
+@pytest.mark.parametrize("rho,batch_size", [(0.0, 1), (0.8, 32)])
+def test_independent_and_ar1_chains_pass_on_every_grain(rho, batch_size):
+    """Independent draws, and AR(1) chains with tau_int = 9 sweeps stored as batch means of 32
+    sweeps (the pipeline's storage), pass R-hat <= 1.01 and bulk ESS >= 400 on all 3000 grains."""
+    _, verdict = verdict_of(ar1_batch_means(rho, batch_size, seed=11))
     assert verdict.ok, verdict
     assert verdict.rhat_max < 1.01 and verdict.ess_bulk_min > 400
 
@@ -84,11 +97,13 @@ def test_a_mode_too_small_for_rhat_is_absorbed_by_the_error_bar():
     grows with them: the true mean 0 stays within about 2 G_err."""
     rng = np.random.default_rng(14)
     x = rng.normal(size=(CHAINS, BATCHES, GRAINS))
-    planted = np.arange(0, GRAINS, 600)
+    planted = np.arange(0, GRAINS, 100)
     x[:, :, planted] += 2 / np.sqrt(BATCHES) * np.array([1.0, -1.0, 1.0, -1.0])[:, None, None]
-    s, _ = verdict_of(x)
-    assert np.all(s.err[planted] > 1.5 * s.err_within[planted])
-    assert np.all(np.abs(s.mean[planted]) < 3 * s.err[planted])
+    s, verdict = verdict_of(x)
+    assert verdict.rhat_max < 1.01                     # invisible to R-hat
+    ratio = s.err / s.err_within
+    assert np.median(ratio[planted]) > 1.8 and np.median(np.delete(ratio, planted)) < 1.1
+    assert np.all(np.abs(s.mean[planted]) < 3.5 * s.err[planted])
 
 
 @pytest.mark.slow

@@ -14,6 +14,7 @@ from .metropolis import MetropolisEngine
 from .setups import Setup, prepare
 
 ENGINES = {"metropolis": MetropolisEngine, "hitandrun": HitAndRunEngine}
+ENGINE_OPTIONS = {"metropolis": ("proposal_scale",), "hitandrun": ()}  # the rest of `options` go to prepare
 SAMPLERS = tuple(ENGINES)
 CHUNK_WORK = 2e6   # grain updates per kernel call
 START_TOLERANCE = 1e-7  # relative imbalance a given start state may have
@@ -70,8 +71,8 @@ class Progress:
 def sampling_problems(sweeps: int, batches: int, burn_in: int, chains: int, min_chains: int = 1) -> list[str]:
     """What is wrong with these sampling settings (empty if nothing); one check for CLI and config."""
     problems = []
-    if batches < 32:
-        problems.append(f"batches must be >= 32, got {batches}")
+    if batches < 32 or batches % 32:
+        problems.append(f"batches must be a multiple of 32 (the coarse batches of the error), got {batches}")
     if sweeps < max(batches, 1):
         problems.append(f"sweeps ({sweeps}) must be at least batches ({batches})")
     if burn_in < 0:
@@ -89,7 +90,8 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
 
     The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
     last state of a pilot chain, continued with the seed stream of `stage`). `setup` (from
-    `setups.prepare`) skips the LP and the direction set; `options` go to `prepare`."""
+    `setups.prepare`) skips the LP and the direction set; `options` go to `prepare`, except the
+    engine's own (`ENGINE_OPTIONS`: metropolis's proposal_scale)."""
     if sampler not in ENGINES:
         raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")
     if n_batches < 1 or sweeps < n_batches:
@@ -101,7 +103,8 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     elif (start.shape != setup.hull.interior.shape
           or np.abs(case.system.A @ start - case.system.b).max() > START_TOLERANCE * max(case.p1, case.p2, case.F)):
         raise SamplerError(f"{case.describe()}: the start state does not balance this packing")
-    engine: Engine = ENGINES[sampler](case, setup, start)
+    engine_options = {k: v for k, v in (options or {}).items() if k in ENGINE_OPTIONS[sampler]}
+    engine: Engine = ENGINES[sampler](case, setup, start, **engine_options)
     setup_seconds = time.process_time() - setup0
     seed_kernel_rng(case, seed, chain, stage)
     batch_size = sweeps // n_batches

@@ -49,6 +49,7 @@ class _Tables(NamedTuple):
     is_movable: np.ndarray   # (n_grains,) bool
     movable: np.ndarray      # (n_movable,) int64 grain indices
     check_laterals: bool
+    step: np.ndarray         # (n_grains,) half-width of the q proposal; >= 1: uniform on [0, 1]
 
 
 class _Scratch(NamedTuple):
@@ -60,6 +61,21 @@ class _Scratch(NamedTuple):
     row_lo: np.ndarray         # (N + 1,) int64, first column of the cone in each row
     row_hi: np.ndarray         # (N + 1,) int64, last column
     row_shift: np.ndarray      # (N + 1,) lateral shift right of the cone
+
+
+@numba.njit(cache=True)
+def _propose(q, step, u):
+    """The paper's proposal, q' uniform on [0, 1], where the step is >= 1; otherwise a
+    symmetric random walk q' = q + step (2u - 1), reflected into [0, 1]. Both are symmetric,
+    so the acceptance min(1, prod W'/prod W) is the same."""
+    if step >= 1.0:
+        return u
+    x = q + step * (2.0 * u - 1.0)
+    if x < 0.0:
+        x = -x
+    elif x > 1.0:
+        x = 2.0 - x
+    return x
 
 
 @numba.njit(cache=True)
@@ -207,7 +223,7 @@ def _run_sweeps(n_sweeps, batch_size, state, tables, scratch, batch_sum, sum_sq)
     for sweep in range(n_sweeps):
         for _ in range(n_move):
             g = movable[np.random.randint(n_move)]
-            outcome = _metropolis_move(g, np.random.random(), state, tables, scratch)
+            outcome = _metropolis_move(g, _propose(q[g], tables.step[g], np.random.random()), state, tables, scratch)
             counts[outcome] += 1
         if batch_size > 0:
             b = sweep // batch_size
@@ -231,10 +247,38 @@ def _run_sweeps(n_sweeps, batch_size, state, tables, scratch, batch_sum, sum_sq)
     return worst
 
 
-class MetropolisEngine:
-    """One chain of the paper's Metropolis, started from a full force vector."""
+PROPOSAL_SCALE = 2.5  # random-walk half-width x sqrt(movable grains in the cone); >= 1: the paper's uniform q
 
-    def __init__(self, case: Case, setup, start: np.ndarray):
+
+def _cone_sizes(packing, is_movable: np.ndarray) -> np.ndarray:
+    """Movable grains whose W a change of each grain's q changes (its downward cone, itself excluded)."""
+    sizes = np.zeros(packing.n_grains, np.int64)
+    for g in np.flatnonzero(is_movable):
+        i, lo = int(packing.layer_of[g]), int(packing.column_of[g])
+        hi = lo
+        for r in range(i + 1, packing.N + 1):
+            if (r - 1) % 2 == 0:
+                lo -= 1
+            else:
+                hi += 1
+            lo, hi = max(lo, 0), min(hi, packing.row_length(r) - 1)
+            start = packing.row_start[r]
+            sizes[g] += int(is_movable[start + lo:start + hi + 1].sum())
+    return sizes
+
+
+class MetropolisEngine:
+    """One chain of the paper's Metropolis, started from a full force vector.
+
+    A grain whose q moves many loads (a large cone, near the apex of the loaded triangle) has
+    a narrow conditional density prod W: uniform proposals are then almost always rejected,
+    and the apex q, which splits the whole load left and right, was the slowest variable
+    (docs/statistics.md). There the proposal is a random walk of half-width
+    scale / sqrt(cone size); elsewhere (half-width >= 1) it stays the paper's uniform q.
+    `proposal_scale` = inf gives the paper's algorithm everywhere."""
+
+    def __init__(self, case: Case, setup, start: np.ndarray, proposal_scale: float | None = None):
+        proposal_scale = PROPOSAL_SCALE if proposal_scale is None else float(proposal_scale)
         if case.right_wall != "rigid":
             raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
                                "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
@@ -249,16 +293,19 @@ class MetropolisEngine:
         # every refresh verifies it
         check_laterals = not (case.p2 == 0 and case.F <= SQRT3 / 2 * case.p1)
         self.state_arrays = _State(q, W, lateral, np.zeros(4, np.int64))
+        with np.errstate(divide="ignore"):
+            step = proposal_scale / np.sqrt(_cone_sizes(pk, is_movable).astype(float))
         self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, qmap.upper_right,
                               pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), is_movable, movable,
-                              check_laterals)
+                              check_laterals, np.where(np.isfinite(step), step, np.inf))
         n, n_lat = pk.n_grains, len(lateral)
         self.scratch = _Scratch(np.empty(n), np.empty(n_lat), np.empty(n), np.zeros(pk.N + 1, np.int64),
                                 np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
         self.case = case
         self.max_drift = 0.0
         self.work_per_sweep = movable.size * pk.N
-        self.extra = {}
+        self.extra = {"proposal_scale": float(proposal_scale),
+                      "random_walk_grains": int((self.tables.step[movable] < 1.0).sum())}
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         s = self.state_arrays
