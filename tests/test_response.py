@@ -141,3 +141,23 @@ def test_an_extension_joins_its_chain_as_one_longer_chain():
     assert np.allclose(joined["W_var"].values, whole["W_var"].values, equal_nan=True)
     assert float(joined["state"][0]) == 2.0
     assert join_extension(whole, whole.isel(batch=slice(0, 0))) is whole
+
+
+@pytest.mark.parametrize("extra", [0, 64])
+def test_extension_job_writes_a_chain_file_that_joins(tmp_path, extra):
+    """Through the job and netCDF: an empty extension (no sweeps planned) and a real one."""
+    import json
+
+    from hexresponse.grid import ChainSpec
+    from hexresponse.io import write_atomic
+    from hexresponse.jobs import extension_job
+    from hexresponse.samplers import prepare, save_setup
+    case = Case.build(3, 1.0, 1.0, 2.0, P=5)
+    spec = ChainSpec(case, "hitandrun", 32, 32, 1)
+    save_setup(prepare(case, "hitandrun"), tmp_path / "setup.npz")
+    write_atomic(sample_chain(case, "hitandrun", 64, 0, 32, 1, 0), tmp_path / "chain0.nc")
+    (tmp_path / "plan.json").write_text(json.dumps({"extra_sweeps": extra, "cap_hit": False}))
+    extension_job(spec, 0, tmp_path / "setup.npz", tmp_path / "chain0.nc", tmp_path / "plan.json",
+                  tmp_path / "extension0.nc")
+    joined = join_extension(xr.load_dataset(tmp_path / "chain0.nc"), xr.load_dataset(tmp_path / "extension0.nc"))
+    assert joined.attrs["sweeps"] == 64 + extra and joined.sizes["batch"] == 32 + extra // 2

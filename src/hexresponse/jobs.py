@@ -133,9 +133,8 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
     size for the planned extra sweeps (an empty chain file when none are planned)."""
     extra = int(json.loads(Path(plan).read_text())["extra_sweeps"])
     done = xr.load_dataset(production)
-    if extra == 0:
-        empty = done.isel(batch=slice(0, 0))
-        empty.attrs.update(sweeps=0, cpu_seconds=0.0, stage=2)
+    if extra == 0:  # netCDF cannot store a dimension of length 0: an empty extension has no batches at all
+        empty = xr.Dataset({"state": done["state"]}, attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": 2})
         write_atomic(empty, out)
         return
     batch_size = int(done.attrs["batch_size"])

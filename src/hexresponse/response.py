@@ -174,7 +174,7 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
 def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.Dataset:
     """One chain from its production run and its extension (same batch size): batches
     concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added."""
-    if extension is None or extension.sizes.get("batch", 0) == 0:
+    if extension is None or "W_batch" not in extension or extension.sizes.get("batch", 0) == 0:
         return production
     if int(extension.attrs["batch_size"]) != int(production.attrs["batch_size"]):
         raise ValueError("an extension must keep its chain's batch size")
