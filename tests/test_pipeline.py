@@ -127,3 +127,11 @@ def test_presets_set_the_targets_and_baselines_budget_for_the_smallest_F():
     pressure = [r for r in runs if r.case.p2 > 0][0].params()
     assert pressure["target_rel_err"] is None and pressure["shares"] == 2
     assert {b.F_ref for b in baselines(runs).values()} == {5.0}
+
+
+def test_the_schema_names_exactly_the_samplers_that_exist():
+    """The Python check of sampler names is gone: the schema's enum must stay the engine registry."""
+    from hexresponse.grid import SCHEMA
+    from hexresponse.samplers import SAMPLERS
+    schema = yaml.safe_load(SCHEMA.read_text())
+    assert set(schema["$defs"]["sampler"]["enum"]) == {"auto", *SAMPLERS}

@@ -21,10 +21,11 @@ import numpy as np
 
 from .case import Case, CaseError
 from .feasibility import InfeasibleCase, check_feasible
-from .samplers import SAMPLERS, default_sampler, sampling_problems
+from .samplers import default_sampler, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall")
+TARGET_KEYS = ("target_abs_err", "target_rel_err", "target_ess")  # any of them makes chain lengths planned
 PILOT_BATCHES = 32
 
 
@@ -101,7 +102,7 @@ class Run:
 
     @property
     def targeted(self) -> bool:
-        return any(v is not None for v in (self.target_abs_err, self.target_rel_err, self.target_ess))
+        return any(getattr(self, k) is not None for k in TARGET_KEYS)
 
     @property
     def shares(self) -> int:
@@ -134,7 +135,7 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
     """A case's sampling settings, and the cross-field checks the schema cannot make."""
     merged = {**defaults, **{k: v for k, v in entry.items() if k not in CASE_KEYS}}
     problems = sampling_problems(merged["sweeps"], merged["batches"], merged["burn_in"], merged["chains"], min_chains=2)
-    if any(merged.get(k) is not None for k in ("target_abs_err", "target_rel_err", "target_ess")):
+    if any(merged.get(k) is not None for k in TARGET_KEYS):
         cap = merged.get("max_sweeps")
         if cap is None or cap < merged["sweeps"]:
             problems.append(f"an error target needs max_sweeps, an integer >= sweeps ({merged['sweeps']}), got {cap!r}")
@@ -164,9 +165,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
             raise ConfigError(f"config case #{n + 1}: {err}") from None
         label = f"config case #{n + 1} ({case.describe()})"
         s = _settings(entry, defaults, label)
-        sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]
-        if sampler not in SAMPLERS:
-            raise ConfigError(f"{label}: unknown sampler {sampler!r}")
+        sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
         if sampler == "metropolis" and case.right_wall != "rigid":
             raise ConfigError(f"{label}: metropolis samples the rigid wall only; use hitandrun")
         if feasibility:

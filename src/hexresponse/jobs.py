@@ -1,9 +1,10 @@
 """The bodies of the workflow's jobs; each script under workflow/scripts calls one of them.
 
 Stages, per packing: `prepare_job` (the LP and the direction set, once) -> `pilot_job`
-(burn_in sweeps from the LP centre, per chain) -> `plan_job` (the chain length, from the
-error target) -> `sample_job` (the production chain, continuing its pilot). Then, per
-case, `merge_job` (the response dataset, and the only place a case's convergence is
+(burn_in sweeps from a dispersed start, per chain) -> `plan_job` (the chain length, from the
+error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
+`extension_plan_job` (the second planning round) -> `extension_job` (per chain, possibly
+empty). Then, per case, `merge_job` (the response dataset, and the only place a case's convergence is
 judged and warned about), and over the grid `collapse_job`, `convergence_job` and
 `figure_job`. Every output is written atomically.
 """
@@ -131,7 +132,8 @@ def extension_plan_job(run: Run, chains: list[str], out: str) -> None:
 def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan: str, out: str) -> None:
     """The extension of one production chain: continues its last state with the same batch
     size for the planned extra sweeps (an empty chain file when none are planned)."""
-    extra = int(json.loads(Path(plan).read_text())["extra_sweeps"])
+    planned = json.loads(Path(plan).read_text())
+    extra = int(planned["extra_sweeps"])
     done = xr.load_dataset(production)
     if extra == 0:  # netCDF cannot store a dimension of length 0: an empty extension has no batches at all
         empty = xr.Dataset({"state": done["state"]}, attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": 2})
@@ -140,7 +142,7 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
     batch_size = int(done.attrs["batch_size"])
     ds = sample_chain(spec.case, spec.sampler, extra, 0, extra // batch_size, spec.seed, chain, quiet=False,
                       start=done["state"].values, stage=2, setup=load_setup(spec.case, setup),
-                      attrs={"cap_hit": int(json.loads(Path(plan).read_text())["cap_hit"])})
+                      attrs={"cap_hit": int(planned["cap_hit"])})
     write_atomic(ds, out)
 
 

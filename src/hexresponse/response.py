@@ -160,13 +160,10 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
     if not verdict.ok and verdict.rhat_max > 1.0:
         # R-hat - 1 scales as 1/n for a mode that mixes within the chains: grow until it is under the limit
         need = max(need, done * (verdict.rhat_max - 1.0) / (RHAT_LIMIT - 1.0))
-    extra = max(0.0, need - done)
     cap = sweep_cap(chains[0], max_sweeps, max_work)
     room = max(0, cap - done)
-    extra = int(min(extra, room))
-    extra = -(-extra // batch_size) * batch_size
-    if extra > room:
-        extra = room // batch_size * batch_size
+    # whole batches: up to the next batch above what is needed, never past the cap
+    extra = min(-(-int(max(0.0, need - done)) // batch_size) * batch_size, room // batch_size * batch_size)
     plan.update(extra_sweeps=int(extra), required_sweeps=float(need), cap_hit=bool(need > cap), cap=int(cap))
     return plan
 
@@ -207,8 +204,7 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
     """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
     s = _stack(loaded, case)
     n = case.packing.n_grains
-    verdict = converged(s)
-    verdicts = {"loaded": verdict}
+    verdicts = {"loaded": converged(s)}
     if case.p2 > 0:
         if not unloaded:
             raise ValueError(f"{case.describe()}: p2 > 0 needs the unloaded (F = 0) chains")
@@ -217,9 +213,7 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
         verdicts["baseline"] = converged(s0)
     else:
         W0, W0_err = np.zeros(n), np.zeros(n)
-    overall = Convergence.worst(*verdicts.values())
-    rhat_chains = max(verdicts, key=lambda k: np.nan_to_num(verdicts[k].rhat_max, nan=np.inf))
-    ess_chains = min(verdicts, key=lambda k: np.nan_to_num(verdicts[k].ess_bulk_min, nan=-np.inf))
+    overall, rhat_chains, ess_chains = Convergence.worst(verdicts)
     pk = case.packing
 
     def where(grain):

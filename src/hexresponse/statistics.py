@@ -221,13 +221,17 @@ class Convergence:
     ess_worst: int     # grain with the smallest bulk ESS (-1: none)
 
     @staticmethod
-    def worst(*verdicts: Convergence) -> Convergence:
-        """The combined verdict of several sets (the loaded chains and their baseline)."""
-        by_rhat = max(verdicts, key=lambda v: -np.inf if np.isnan(v.rhat_max) else v.rhat_max)
-        by_ess = min(verdicts, key=lambda v: np.inf if np.isnan(v.ess_bulk_min) else v.ess_bulk_min)
-        return Convergence(all(v.ok for v in verdicts), by_rhat.rhat_max, by_ess.ess_bulk_min,
-                           float(np.nanmin([v.ess_tail_min for v in verdicts])), by_rhat.rhat_worst,
-                           by_ess.ess_worst)
+    def worst(verdicts: dict[str, Convergence]) -> tuple[Convergence, str, str]:
+        """The combined verdict of several named sets (the loaded chains and their baseline),
+        and the names of the sets holding the worst R-hat and the worst bulk ESS. A set without
+        a diagnostic (NaN) counts as the worst: it has failed."""
+        rhat_set = max(verdicts, key=lambda k: np.nan_to_num(verdicts[k].rhat_max, nan=np.inf))
+        ess_set = min(verdicts, key=lambda k: np.nan_to_num(verdicts[k].ess_bulk_min, nan=-np.inf))
+        by_rhat, by_ess = verdicts[rhat_set], verdicts[ess_set]
+        overall = Convergence(all(v.ok for v in verdicts.values()), by_rhat.rhat_max, by_ess.ess_bulk_min,
+                              float(np.nanmin([v.ess_tail_min for v in verdicts.values()])), by_rhat.rhat_worst,
+                              by_ess.ess_worst)
+        return overall, rhat_set, ess_set
 
 
 def converged(summary: ChainSummary) -> Convergence:
