@@ -102,38 +102,27 @@ class Packing:
         return -self.layer_of * SQRT3 / 2
 
     # --- neighbours ---------------------------------------------------------
-    def _neighbour(self, i: int, j: int, di: int, dX: float) -> int:
-        ii = i + di
-        if not 0 <= ii <= self.N:
-            return -1
-        X = j + 0.5 * (i % 2) + dX
-        jj = X - 0.5 * (ii % 2)
-        jj_int = int(round(jj))
-        if 0 <= jj_int < self.row_length(ii):
-            return self.grain_index(ii, jj_int)
-        return -1
-
     @cached_property
     def neighbours(self) -> np.ndarray:
         """(n_grains, 6) grain index of the neighbour behind F1..F6, or -1 (wall, floor, none)."""
         offsets = [(-1, -0.5), (-1, 0.5), (0, -1.0), (0, 1.0), (1, -0.5), (1, 0.5)]
         table = np.full((self.n_grains, 6), -1, dtype=np.int64)
-        for g in range(self.n_grains):
-            i, j = int(self.layer_of[g]), int(self.column_of[g])
-            for k, (di, dX) in enumerate(offsets):
-                table[g, k] = self._neighbour(i, j, di, dX)
+        for k, (di, dX) in enumerate(offsets):
+            layer = self.layer_of + di
+            inside = (layer >= 0) & (layer <= self.N)
+            layer = np.clip(layer, 0, self.N)
+            column = np.rint(self.X + dX - 0.5 * (layer % 2)).astype(np.int64)
+            inside &= (column >= 0) & (column < self.row_lengths[layer])
+            table[inside, k] = self.row_start[layer[inside]] + column[inside]
         return table
 
     @cached_property
     def contacts(self) -> np.ndarray:
-        """(n_contacts, 2) grain pairs (a, b) in contact, a above or left of b."""
-        pairs = []
-        for g in range(self.n_grains):
-            for k in (3, 4, 5):  # right, lower-left, lower-right: each contact once
-                h = self.neighbours[g, k]
-                if h >= 0:
-                    pairs.append((g, h))
-        return np.array(pairs, dtype=np.int64).reshape(-1, 2)
+        """(n_contacts, 2) grain pairs (a, b) in contact, a above or left of b, ordered by a
+        and then by b (right, lower-left, lower-right)."""
+        below = self.neighbours[:, 3:6]
+        a, k = np.nonzero(below >= 0)
+        return np.stack([a, below[a, k]], axis=1).astype(np.int64).reshape(-1, 2)
 
     @cached_property
     def contact_kind(self) -> np.ndarray:
@@ -151,13 +140,13 @@ class Packing:
     @cached_property
     def contact_of_slot(self) -> np.ndarray:
         """(n_grains, 6) contact index carrying F1..F6 of each grain, or -1."""
-        table = np.full((self.n_grains, 6), -1, dtype=np.int64)
-        lookup = {(int(a), int(b)): c for c, (a, b) in enumerate(self.contacts)}
-        for g in range(self.n_grains):
-            for k in range(6):
-                h = self.neighbours[g, k]
-                if h >= 0:
-                    table[g, k] = lookup[(min(g, h), max(g, h))]
+        n = self.n_grains
+        keys = self.contacts[:, 0] * n + self.contacts[:, 1]  # ascending: contacts are ordered by (a, b)
+        g = np.repeat(np.arange(n), 6).reshape(n, 6)
+        h = self.neighbours
+        table = np.full((n, 6), -1, dtype=np.int64)
+        has = h >= 0
+        table[has] = np.searchsorted(keys, np.minimum(g, h)[has] * n + np.maximum(g, h)[has])
         return table
 
     def is_even_row_end(self) -> np.ndarray:

@@ -64,6 +64,53 @@ def forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W, lateral
             lateral[lat + k + 1] = lateral[lat + k] + TWO_OVER_SQRT3 * (q[g] * W[g] - incoming_right)
 
 
+@numba.njit(cache=True)
+def _constructed_q(q_fixed, q_wish, top_load, p1, floor, eps, mirror, row_start, upper_left, upper_right):
+    """(n_grains,) q of a state built row by row: each free q as near q_wish[g] as keeps the
+    laterals of its row >= floor, within [eps, 1 - eps]. The first grain of an odd row also
+    keeps the even row below it feasible: that row's end grain (q = 0) loses 2/sqrt3 of
+    what it receives down-left. With `mirror`, only the left half is chosen and the right
+    half mirrors it, q(j) = 1 - q(P' - 1 - j): a mirror-symmetric state, which meets the
+    piston wall's row constraints. Where no q keeps a lateral >= floor (the bottom row and
+    the end grains, whose q are fixed), the lateral falls below it; callers check."""
+    n_layers = row_start.shape[0] - 1
+    q = np.empty(row_start[n_layers])
+    W = np.empty(row_start[n_layers])
+    for i in range(n_layers):
+        start = row_start[i]
+        n = row_start[i + 1] - start
+        lateral = p1
+        for k in range(n):
+            g = start + k
+            if i == 0:
+                W[g] = top_load[k]
+                incoming_right = 0.5 * top_load[k]
+            else:
+                incoming_right = 0.0
+                w = 0.0
+                if upper_left[g] >= 0:
+                    w += (1.0 - q[upper_left[g]]) * W[upper_left[g]]
+                if upper_right[g] >= 0:
+                    incoming_right = q[upper_right[g]] * W[upper_right[g]]
+                    w += incoming_right
+                W[g] = w
+            if not np.isnan(q_fixed[g]):
+                q[g] = q_fixed[g]
+            elif mirror and 2 * k + 1 == n:
+                q[g] = 0.5
+            elif mirror and 2 * k + 1 > n:
+                q[g] = 1.0 - q[start + n - 1 - k]
+            elif W[g] <= 0.0:
+                q[g] = q_wish[g]
+            else:
+                value = max(q_wish[g], (incoming_right + (SQRT3 / 2) * (floor - lateral)) / W[g])
+                if k == 0 and i % 2 == 1 and i + 1 < n_layers:
+                    value = min(value, (SQRT3 / 2) * (p1 - floor) / W[g])
+                q[g] = min(max(value, eps), 1.0 - eps)
+            lateral += TWO_OVER_SQRT3 * (q[g] * W[g] - incoming_right)
+    return q
+
+
 class QMap:
     """Maps between q-coordinates and the force vector of a ForceSystem."""
 
@@ -85,6 +132,13 @@ class QMap:
                      self.upper_left, self.upper_right, W, lateral)
         return W, lateral
 
+    def constructed(self, q_wish: np.ndarray, floor: float, mirror: bool, eps: float = 1e-3) -> np.ndarray:
+        """q of a state built row by row near `q_wish` (`_constructed_q`); its laterals are
+        >= floor wherever a free q could make them so."""
+        return _constructed_q(self.q_fixed, np.asarray(q_wish, dtype=float), self.top_load,
+                              float(self.system.loads.p1), float(floor), float(eps), bool(mirror), self.row_start,
+                              self.upper_left, self.upper_right)
+
     def with_fixed(self, q: np.ndarray) -> np.ndarray:
         q = np.array(q, dtype=float)
         fixed = ~np.isnan(self.q_fixed)
@@ -99,19 +153,17 @@ class QMap:
         W, lateral = self.loads_and_laterals(q)
         f = np.zeros(sys.n_vars)
         slots = pk.contact_of_slot
-        for g in range(pk.n_grains):
-            i, k = int(pk.layer_of[g]), int(pk.column_of[g])
-            if i < pk.N:
-                for slot, share in ((4, q[g]), (5, 1.0 - q[g])):
-                    if slots[g, slot] >= 0:
-                        f[slots[g, slot]] = TWO_OVER_SQRT3 * share * W[g]
-            else:
-                f[sys.floor_var(k)] = W[g]
-            if slots[g, 3] >= 0:
-                f[slots[g, 3]] = lateral[lateral_index(pk, i, k + 1)]
+        above_floor = pk.layer_of < pk.N
+        for slot, share in ((4, q), (5, 1.0 - q)):
+            has = above_floor & (slots[:, slot] >= 0)
+            f[slots[has, slot]] = TWO_OVER_SQRT3 * share[has] * W[has]
+        f[sys.floor_var(0) + pk.column_of[~above_floor]] = W[~above_floor]
+        right = slots[:, 3] >= 0
+        slot_of_right = pk.row_start[pk.layer_of] + pk.layer_of + pk.column_of + 1  # lateral_index(i, k + 1)
+        f[slots[right, 3]] = lateral[slot_of_right[right]]
         if sys.n_wall:
-            for i in range(pk.N + 1):
-                f[sys.wall_var(i)] = lateral[lateral_index(pk, i, pk.row_length(i))]
+            rows = np.arange(pk.N + 1)
+            f[sys.wall_var(0) + rows] = lateral[pk.row_start[1:] + rows]
         return f
 
     def q_of(self, f: np.ndarray) -> np.ndarray:
