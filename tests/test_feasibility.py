@@ -43,3 +43,80 @@ def test_infeasible_case_names_itself(kwargs, reason):
 def test_invalid_case_is_refused(kwargs, problem):
     with pytest.raises(CaseError, match=problem):
         Case.build(**kwargs)
+
+
+# --- deciding without an LP ------------------------------------------------------------
+def _random_cases(n, seed):
+    """Small cases across both walls, both sides of every closed-form bound, and narrow packings."""
+    rng = np.random.default_rng(seed)
+    for _ in range(n):
+        N = int(rng.integers(1, 8))
+        P = max(3, 2 * N + 1 + 2 * int(rng.integers(-N, 3)))
+        yield Case.build(N, float(rng.choice([0.2, 0.5, 1, 2, 3])), float(rng.choice([0, 0, 0.5, 1, 2])),
+                         float(rng.choice([0.5, 1, 3, 5, 10, 20])), P=P,
+                         right_wall=str(rng.choice(["rigid", "piston"])))
+
+
+def _lp_feasible(system):
+    from scipy.optimize import linprog
+    res = linprog(np.zeros(system.n_vars), A_eq=system.A.tocsc(), b_eq=system.b, bounds=(0, None), method="highs")
+    return res.status == 0
+
+
+def test_closed_forms_and_constructed_states_agree_with_the_lp():
+    from hexresponse.feasibility import decide
+    seen = {}
+    for case in _random_cases(160, seed=5):
+        verdict = decide(case.system)
+        lp = _lp_feasible(case.system)
+        if verdict is not None:
+            assert verdict.feasible == lp, (case.describe(), verdict)
+        key = (verdict.how if verdict else "needs the LP", lp)
+        seen[key] = seen.get(key, 0) + 1
+    # every route is exercised, on feasible and infeasible cases alike
+    assert seen.get(("end grains", False), 0) >= 10
+    assert seen.get(("q-model regime", True), 0) >= 3
+    assert seen.get(("constructed state", True), 0) >= 30
+    assert seen.get(("needs the LP", False), 0) >= 5
+
+
+def test_constructed_hull_is_the_lps_relative_interior():
+    from hexresponse.feasibility import analyse_lp, constructed_hull
+    checked = 0
+    for case in _random_cases(120, seed=11):
+        hull = constructed_hull(case.system)
+        if hull is None:
+            continue
+        reference = analyse_lp(case.system)
+        assert np.array_equal(hull.positive, reference.positive), case.describe()
+        assert hull.interior[hull.positive].min() > 0 and np.all(hull.interior[~hull.positive] == 0)
+        assert np.abs(case.system.A @ hull.interior - case.system.b).max() < 1e-12 * max(case.p1, case.p2, case.F)
+        checked += 1
+    assert checked >= 30
+
+
+@pytest.mark.parametrize("N,p1,p2,F,wall", [
+    (20, 2, 0, 1, "rigid"), (40, 1, 1, 5, "rigid"), (40, 1, 1, 15, "rigid"), (80, 1, 1, 10, "rigid"),
+    (160, 1, 1, 10, "rigid"), (80, 2, 0, 1, "rigid"), (60, 1, 0, 3, "piston"), (60, 1, 1, 10, "piston"),
+])
+def test_grid_sized_cases_need_no_lp(N, p1, p2, F, wall):
+    from hexresponse.feasibility import constructed_hull, decide
+    for case in (Case.build(N, p1, p2, F, right_wall=wall), Case.build(N, p1, p2, 0.0, right_wall=wall,
+                                                                          allow_zero_overload=True)):
+        if case.F == 0 and case.p2 == 0:
+            continue
+        assert decide(case.system).feasible
+        assert constructed_hull(case.system) is not None
+
+
+def test_an_lp_verdict_is_cached(tmp_path, monkeypatch):
+    from hexresponse import feasibility
+    case = Case.build(2, 0.1, 0.0, 10.0, P=3)  # infeasible, and no closed form says so
+    assert feasibility.decide(case.system) is None
+    calls = []
+    real = feasibility.linprog
+    monkeypatch.setattr(feasibility, "linprog", lambda *a, **k: calls.append(1) or real(*a, **k))
+    for _ in range(2):
+        with pytest.raises(InfeasibleCase, match="too large"):
+            feasibility.check_feasible(case.system, tmp_path)
+    assert len(calls) == 1 and len(list(tmp_path.glob("*.json"))) == 1

@@ -1,12 +1,26 @@
-"""Feasibility, forced-zero forces and an interior point, by linear programming (HiGHS).
+"""Feasibility, forced-zero forces and an interior point: by construction where the model
+allows it, by linear programming (HiGHS) otherwise.
 
 The force polytope {f >= 0 : A f = b} may be empty (the case is infeasible), and some
 forces may vanish in every state (with p2 = 0, everything outside the downward
 triangle from the load). Samplers move inside the affine hull of the remaining forces.
+
+Most cases are decided without an LP, in O(N P) (docs/model.md, "Deciding feasibility"):
+- infeasible if p1 < W_ext(0)/sqrt3: the end grains of the top row cannot balance;
+- feasible in the q-model regime (rigid wall, p2 = 0, F/p1 <= sqrt3/2): every q is a state;
+- feasible if a state built row by row in q-coordinates (`QMap.constructed`) keeps every
+  lateral >= 0. Built with every free q strictly inside (0, 1) and every lateral > 0, that
+  state is also a relative-interior point: the forces it leaves at zero are exactly those of
+  grains no load reaches, which vanish in every state.
+Only what none of these decides goes to the LP, and `check_feasible` can keep its answer in
+a cache so that a config is never solved twice.
 """
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
@@ -14,6 +28,9 @@ from scipy.optimize import linprog
 
 from .forces import ForceSystem
 from .geometry import SQRT3
+from .qcoords import QMap
+
+LP_SECONDS = 60.0  # the config-time LP gives up after this (a case that needs more is refused, by name)
 
 
 class InfeasibleCase(ValueError):
@@ -61,16 +78,148 @@ def _infeasibility_reason(system: ForceSystem) -> str:
             "or the pressures are incompatible)")
 
 
-def check_feasible(system: ForceSystem) -> None:
-    """Raise InfeasibleCase unless some state exists (one plain LP: cheap, for config checks)."""
-    A = system.A.tocsc()
-    res = _lp(np.zeros(system.n_vars), A, system.b, [(0, None)] * system.n_vars)
-    if res.status == 2:
-        raise InfeasibleCase(f"{describe_case(system)} is infeasible: {_infeasibility_reason(system)}")
+@dataclass(frozen=True)
+class Verdict:
+    """Whether a case admits a state, and how that was decided."""
+
+    feasible: bool
+    how: str       # "end grains", "q-model regime", "constructed state" or "linear program"
+    reason: str = ""
+
+
+def end_grain_slack(system: ForceSystem) -> float:
+    """p1 - W_ext/sqrt3 on the top row's end grains: their only diagonal carries their whole
+    load, and its push must not exceed the piston's (negative: infeasible; zero: that
+    lateral is forced to 0)."""
+    top = system.loads.top_load(system.packing)
+    return system.loads.p1 - max(top[0], top[-1]) / SQRT3
+
+
+def in_qmodel_regime(system: ForceSystem) -> bool:
+    """Rigid wall, p2 = 0 and F/p1 <= sqrt3/2: no lateral can bind, every q is a state."""
+    ld = system.loads
+    return system.packing.right_wall == "rigid" and ld.p2 == 0 and ld.F <= (SQRT3 / 2) * ld.p1
+
+
+def constructed_state(system: ForceSystem, q_wish: np.ndarray | None = None, mirror: bool = True,
+                      floor_fraction: float = 0.5) -> np.ndarray:
+    """A force vector with A f = b built in q-coordinates (`QMap.constructed`): its free q's
+    near `q_wish` (1/2 by default), its laterals kept >= floor_fraction of the end grains'
+    slack where a free q can do it. Mirror-symmetric unless `mirror` is False (the piston wall
+    needs it). Callers check its sign."""
+    qmap = QMap(system)
+    if q_wish is None:
+        q_wish = np.full(system.packing.n_grains, 0.5)
+    floor = floor_fraction * max(end_grain_slack(system), 0.0)
+    return qmap.forces(qmap.constructed(q_wish, floor, mirror or system.packing.right_wall == "piston"))
+
+
+def _lateral_variables(system: ForceSystem) -> np.ndarray:
+    """bool per variable: the row laterals and the right-wall reactions."""
+    pk = system.packing
+    lateral = np.zeros(system.n_vars, bool)
+    lateral[pk.contact_of_slot[pk.contact_of_slot[:, 3] >= 0, 3]] = True
+    lateral[system.n_contacts:system.n_contacts + system.n_wall] = True
+    return lateral
+
+
+def decide(system: ForceSystem) -> Verdict | None:
+    """Feasibility without an LP, or None where only the LP can tell."""
+    slack = end_grain_slack(system)
+    if slack < -1e-12 * _scale(system):
+        return Verdict(False, "end grains", _infeasibility_reason(system))
+    if in_qmodel_regime(system):
+        return Verdict(True, "q-model regime")
+    f = constructed_state(system)
+    if f[_lateral_variables(system)].min() >= 0.0:
+        return Verdict(True, "constructed state")
+    return None
+
+
+def _cached(cache: Path | None, system: ForceSystem) -> Verdict | None:
+    if cache is None:
+        return None
+    try:
+        entry = json.loads((cache / f"{_cache_key(system)}.json").read_text())
+        return Verdict(bool(entry["feasible"]), "linear program", str(entry.get("reason", "")))
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def _cache_key(system: ForceSystem) -> str:
+    pk, ld = system.packing, system.loads
+    return f"N{pk.N}_P{pk.P}_p1-{ld.p1!r}_p2-{ld.p2!r}_F{ld.F!r}_{pk.right_wall}"
+
+
+def _store(cache: Path | None, system: ForceSystem, verdict: Verdict) -> None:
+    if cache is None:
+        return
+    cache.mkdir(parents=True, exist_ok=True)
+    path = cache / f"{_cache_key(system)}.json"
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps({"feasible": verdict.feasible, "reason": verdict.reason, "case": describe_case(system)}))
+    os.replace(tmp, path)
+
+
+def feasibility(system: ForceSystem, cache: Path | None = None, lp_seconds: float = LP_SECONDS) -> Verdict:
+    """Decide feasibility: by `decide`, else from the cache, else by one plain LP (stored in
+    the cache). InfeasibleCase if the LP cannot finish within lp_seconds."""
+    verdict = decide(system) or _cached(cache, system)
+    if verdict is not None:
+        return verdict
+    res = linprog(np.zeros(system.n_vars), A_eq=system.A.tocsc(), b_eq=system.b, bounds=(0, None), method="highs",
+                  options={"time_limit": float(lp_seconds)})
+    if res.status not in (0, 2):
+        raise InfeasibleCase(f"{describe_case(system)}: feasibility is undecided (no state could be constructed, "
+                             f"and the linear program stopped after {lp_seconds:g} s: {res.message})")
+    verdict = Verdict(res.status == 0, "linear program", "" if res.status == 0 else _infeasibility_reason(system))
+    _store(cache, system, verdict)
+    return verdict
+
+
+def check_feasible(system: ForceSystem, cache: Path | None = None) -> Verdict:
+    """Raise InfeasibleCase unless some state exists; milliseconds for most cases (`decide`)."""
+    verdict = feasibility(system, cache)
+    if not verdict.feasible:
+        raise InfeasibleCase(f"{describe_case(system)} is infeasible: {verdict.reason}")
+    return verdict
+
+
+def constructed_hull(system: ForceSystem) -> Hull | None:
+    """The hull from the constructed state, where that state is a relative-interior point:
+    every lateral and wall reaction > 0, and every other force > 0 unless its grain carries
+    nothing (an unreached grain: zero in every state). None otherwise."""
+    if end_grain_slack(system) <= 0:
+        return None
+    f = constructed_state(system)
+    pk = system.packing
+    carried = system.W(f) > 0
+    # the forces that may be zero: the diagonals below, and the floor under, grains that carry nothing
+    may_vanish = np.zeros(system.n_vars, bool)
+    above_floor = pk.layer_of < pk.N
+    for slot in (4, 5):
+        has = above_floor & ~carried & (pk.contact_of_slot[:, slot] >= 0)
+        may_vanish[pk.contact_of_slot[has, slot]] = True
+    bottom = ~above_floor & ~carried
+    may_vanish[system.floor_var(0) + pk.column_of[bottom]] = True
+    if f[~may_vanish].min() <= 0.0:
+        return None
+    positive = f > 0
+    return Hull(system, positive, f, float(f[positive].min()))
 
 
 def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
-    """Check feasibility, find the forced-zero forces and a relative-interior point."""
+    """Check feasibility, find the forced-zero forces and a relative-interior point: the
+    constructed state where it is one (`constructed_hull`, milliseconds), else two LPs."""
+    hull = constructed_hull(system)
+    if hull is not None:
+        return hull
+    return analyse_lp(system, tol)
+
+
+def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
+    """`analyse` by linear programming: the forced-zero forces, and the point that maximises
+    the smallest positive force."""
     A, b = system.A.tocsc(), system.b
     n = system.n_vars
     scale = _scale(system)
@@ -107,20 +256,17 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
 
 
 def dispersed_point(hull: Hull, rng: np.random.Generator, reach: float = 0.9) -> np.ndarray:
-    """A random state far from the centre, for a chain's start: the vertex of the polytope
-    that maximises a random linear objective (a normal vector drawn from `rng`), pulled back
-    toward the hull's interior point by 1 - reach, so that every positive force stays
-    >= (1 - reach) * margin. Exact (a convex combination of two states) and reproducible."""
+    """A random state far from the centre, for a chain's start: a state built in
+    q-coordinates from random wishes q ~ U(0, 1) (`constructed_state`; mirror-symmetric for the
+    piston wall), moved from the hull's interior point toward it by `reach` of the way, or of
+    the way to the polytope's boundary where the built state has a negative force. Every
+    positive force stays >= (1 - reach) of its value at the interior point. Exact (a convex
+    combination of two balanced states), reproducible, and no LP."""
     system = hull.system
-    pos = np.flatnonzero(hull.positive)
-    if pos.size == 0:
-        return hull.interior.copy()
-    objective = np.zeros(system.n_vars)
-    objective[pos] = -rng.standard_normal(pos.size)
-    bounds = [(0, None) if p else (0, 0) for p in hull.positive]
-    res = _lp(objective, system.A.tocsc(), system.b, bounds)
-    if res.status != 0:  # unbounded cannot happen (forces are bounded by the loads); be safe anyway
-        return hull.interior.copy()
-    vertex = np.clip(res.x, 0.0, None)
-    vertex[~hull.positive] = 0.0
-    return hull.interior + reach * (vertex - hull.interior)
+    centre = hull.interior
+    built = constructed_state(system, rng.uniform(0.0, 1.0, system.packing.n_grains), mirror=False)
+    built[~hull.positive] = 0.0
+    step = built - centre
+    shrinking = hull.positive & (step < 0)
+    t = min(1.0, float((centre[shrinking] / -step[shrinking]).min())) if shrinking.any() else 1.0
+    return centre + reach * t * step

@@ -1,6 +1,6 @@
 """The bodies of the workflow's jobs; each script under workflow/scripts calls one of them.
 
-Stages, per packing: `prepare_job` (the LP and the direction set, once) -> `pilot_job`
+Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilot_job`
 (burn_in sweeps from a dispersed start, per chain) -> `plan_job` (the chain length, from the
 error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
 `extension_plan_job` (the second planning round) -> `extension_job` (per chain, possibly
@@ -71,7 +71,7 @@ def precision_target(run: Run) -> PrecisionTarget:
 
 
 def prepare_job(spec: ChainSpec, out: str) -> None:
-    """The LP and direction set of one packing, shared by all its pilot and production chains."""
+    """The hull and direction set of one packing, shared by all its pilot and production chains."""
     save_setup(prepare(spec.case, spec.sampler), out)
 
 

@@ -1,6 +1,6 @@
 # One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
 # own, shared by every F of the same (N, P, p1, p2, wall).
-# setup (LP, directions) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain
+# setup (hull, directions) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain
 # length: fixed, or from the error and ESS targets) -> chain -> extension plan (a second
 # round where the chains missed a target) -> extension (possibly empty).
 
@@ -14,6 +14,8 @@ rule prepare_packing:
         LAYOUT.log("sample", "{packing}/setup"),
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/setup")
+    resources:
+        **setup_resources(),
     script:
         "../scripts/prepare_packing.py"
 
@@ -30,7 +32,7 @@ rule sample_pilot:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/pilot{chain}")
     resources:
-        runtime=chain_runtime(lambda run: run.burn_in),
+        **chain_resources(lambda run: run.burn_in),
     script:
         "../scripts/sample_pilot.py"
 
@@ -64,7 +66,7 @@ rule sample_chain:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/chain{chain}")
     resources:
-        runtime=chain_runtime(lambda run: run.max_sweeps or run.sweeps),
+        **chain_resources(lambda run: run.longest_chain),
     script:
         "../scripts/sample_chain.py"
 
@@ -98,7 +100,7 @@ rule extend_chain:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/extension{chain}")
     resources:
-        runtime=chain_runtime(lambda run: run.max_sweeps or run.sweeps),
+        **chain_resources(lambda run: run.longest_chain),
     script:
         "../scripts/extend_chain.py"
 

@@ -88,9 +88,9 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
               start: np.ndarray | None = None, stage: int = 0, setup: Setup | None = None) -> ChainResult:
     """Burn in, then `sweeps` sweeps split into `n_batches` batches of W means.
 
-    The chain starts from the LP centre, or from `start` (a full force vector, e.g. the
+    The chain starts from the hull's interior point, or from `start` (a full force vector, e.g. the
     last state of a pilot chain, continued with the seed stream of `stage`). `setup` (from
-    `setups.prepare`) skips the LP and the direction set; `options` go to `prepare`, except the
+    `setups.prepare`) skips the hull and the direction set; `options` go to `prepare`, except the
     engine's own (`ENGINE_OPTIONS`: metropolis's proposal_scale)."""
     if sampler not in ENGINES:
         raise SamplerError(f"{case.describe()}: unknown sampler {sampler!r}; choose one of {', '.join(SAMPLERS)}")

@@ -1,5 +1,5 @@
 """A packing's setup: what every chain of it needs before its first sweep, computed once
-(the LP's hull and, for hit-and-run, the direction set) and stored as numpy .npz."""
+(the hull and, for hit-and-run, the direction set) and stored as numpy .npz."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -15,7 +15,7 @@ from .directions import DirectionSet, direction_set
 
 @dataclass
 class Setup:
-    """The LP's hull and, for hitandrun, the direction set (about a minute at N = 40 under pressure)."""
+    """The hull and, for hitandrun, the direction set (about 20 s at N = 40 under pressure)."""
 
     hull: Hull
     directions: DirectionSet | None = None
