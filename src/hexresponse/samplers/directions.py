@@ -17,7 +17,7 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   the null space, computed once by sparse or dense linear algebra (none under pressure
   in every packing measured: wheels and patches span it).
 Wheels, patches and the complement span the null space, which makes the sampler exact;
-V modes only speed it up. Built once per packing (about a minute at N = 40) and stored
+V modes only speed it up. Built once per packing (about 20 s at N = 40, 4 min at N = 80) and stored
 by `setups`.
 """
 from __future__ import annotations
@@ -116,6 +116,22 @@ def _project_on_null_space(sub, vector: np.ndarray) -> np.ndarray:
         basis = scipy.linalg.null_space(sub.toarray())
         mode = basis @ (basis.T @ vector)
     return mode
+
+
+def _least_squares(sub, rhs: np.ndarray) -> np.ndarray:
+    """The least-squares solution of sub x = rhs (sub sparse, with few non-empty rows), by a
+    sparse LU of the normal equations with a 1e-13 ridge and three steps of iterative
+    refinement: several times faster than iterative LSQR on these long, thin supports, and
+    as exact (residual ~1e-15); callers check the residual."""
+    sub = sp.csc_matrix(sub)
+    rows = np.unique(sub.nonzero()[0])
+    reduced = sub[rows]
+    normal = spla.splu((reduced.T @ reduced + 1e-13 * sp.identity(reduced.shape[1])).tocsc())
+    b = rhs[rows]
+    x = normal.solve(reduced.T @ b)
+    for _ in range(3):  # iterative refinement: the normal equations square the condition number
+        x += normal.solve(reduced.T @ (b - reduced @ x))
+    return x
 
 
 def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
@@ -226,7 +242,7 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
             support = np.array(sorted(v for v in support if positive[v]))
             sub = A[:, support]
             rhs = -A[:, lead[0]].toarray().ravel()
-            x = spla.lsqr(sub, rhs, atol=1e-15, btol=1e-15, iter_lim=20 * len(support))[0]
+            x = _least_squares(sub, rhs)
             if np.abs(sub @ x - rhs).max() > 1e-10:
                 continue
             mode = np.concatenate([[1.0], x])
@@ -256,7 +272,10 @@ def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
             return null
         return null @ scipy.linalg.null_space((null.T @ wheels.T.toarray()).T)
     M = (A.T @ A + wheels.T @ wheels).tocsc()
-    k = min(n - 2, 64)
+    # the cluster's size if A has full row rank and the wheels are independent: start there
+    # (one Lanczos run instead of several doublings from a guess)
+    expected = n - np.unique(A.nonzero()[0]).size - wheels.shape[0]
+    k = min(n - 2, max(64, expected + 16))
     while True:
         # a fixed start vector keeps the basis bit-identical between runs, and a wide Krylov
         # space keeps ARPACK from missing members of the (highly degenerate) zero cluster
