@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "hexresponse"
-LAYERS = ["geometry", "forces", "case", "qcoords", "feasibility", "exact", "statistics", "layout", "io",
+LAYERS = ["geometry", "forces", "case", "qcoords", "feasibility", "cost", "exact", "statistics", "layout", "io",
           "samplers", "response", "analysis", "figures", "figure_registry", "grid", "jobs", "checks", "cli"]
 SAMPLER_LAYERS = ["base", "directions", "metropolis", "hitandrun", "setups", "chains"]
 

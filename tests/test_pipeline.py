@@ -135,3 +135,44 @@ def test_the_schema_names_exactly_the_samplers_that_exist():
     from hexresponse.samplers import SAMPLERS
     schema = yaml.safe_load(SCHEMA.read_text())
     assert set(schema["$defs"]["sampler"]["enum"]) == {"auto", *SAMPLERS}
+
+
+# --- cost estimates ----------------------------------------------------------------------
+def _config_with(case: dict, **extra) -> dict:
+    import yaml
+    config = yaml.safe_load((ROOT / "config" / "config.yaml").read_text())
+    config["cases"].append(case)
+    config.update(extra)
+    return config
+
+
+def test_an_oversized_case_is_refused_by_name_before_anything_is_built():
+    from hexresponse.grid import ConfigError, runs_from_config
+    with pytest.raises(ConfigError) as err:
+        runs_from_config(_config_with({"N": 2000, "p1": 1, "p2": 1, "F": 10}))
+    message = str(err.value)
+    for token in ("config case #14", "N=2000", "too large", "estimated peak memory", "limit", "MB"):
+        assert token in message
+
+
+def test_a_configured_limit_refuses_a_case_that_fits_the_machine():
+    from hexresponse.grid import ConfigError, runs_from_config
+    config = _config_with({"N": 80, "p1": 1, "p2": 1, "F": 10}, limits={"memory_mb": 1500, "cpu_hours": None})
+    with pytest.raises(ConfigError, match=r"case #14 .*N=80.*above the limit of 1,500 MB \(limits.memory_mb\)"):
+        runs_from_config(config, feasibility=False)
+    config["limits"] = {"cpu_hours": 5.0}
+    with pytest.raises(ConfigError, match=r"case #14 .*N=80.*CPU hours, above limits.cpu_hours = 5"):
+        runs_from_config(config, feasibility=False)
+
+
+def test_cost_estimates_grow_with_the_packing_and_build_nothing():
+    from hexresponse.case import Case
+    from hexresponse.cost import estimate, n_grains
+    for N in (1, 3, 10):
+        assert n_grains(N, 2 * N + 1) == Case.build(N, 1, 1, 1).packing.n_grains
+    costs = [estimate(Case.build(N, 1.0, 1.0, 10.0), "hitandrun", 4, 1024, 10000) for N in (20, 40, 80)]
+    for a, b in zip(costs, costs[1:]):
+        assert b.peak_mb > a.peak_mb and b.sweep_seconds > a.sweep_seconds and b.setup_seconds > a.setup_seconds
+    huge = Case.build(2000, 1.0, 1.0, 10.0)
+    estimate(huge, "hitandrun", 4, 1024, 10000)
+    assert "packing" not in huge.__dict__ and "system" not in huge.__dict__

@@ -5,7 +5,8 @@
 # here:  snakemake --profile profiles/slurm --config preset=paper
 # Every chain is its own job (pilot, then production), so the grid spreads over up to
 # 4 chains x 16 packings at once; the wall time is then about that of the longest chain
-# (docs/performance.md, "The paper grid"). Each job asks for 1 CPU and 1 GB.
+# (docs/performance.md, "The paper grid"). Each job asks for 1 CPU; setup, chain and merge jobs
+# take mem_mb and runtime from their packing's cost estimate (the defaults below serve the rest).
 executor: slurm
 jobs: 200
 rerun-incomplete: true

@@ -36,6 +36,13 @@ $defs:
 
 properties:
   results_dir: {type: string, description: where every output goes (default results)}
+  limits:
+    type: object
+    description: "budgets a case must fit before any job runs (hexresponse.cost estimates each case from its size)"
+    additionalProperties: false
+    properties:
+      memory_mb: {type: [number, "null"], exclusiveMinimum: 0, description: "peak memory of any one job (default: 90% of this machine's)"}
+      cpu_hours: {type: [number, "null"], exclusiveMinimum: 0, description: "CPU hours per packing, chains and setup together (default: no limit)"}
   sampling:
     description: defaults for every case
     $ref: "#/$defs/settings"

@@ -20,7 +20,9 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
+from .cost import CostEstimate, estimate, machine_memory_mb
 from .feasibility import InfeasibleCase, check_feasible
+from .layout import Layout
 from .samplers import default_sampler, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
@@ -109,6 +111,14 @@ class Run:
         """How many independent means share G's error budget: W and W0 under pressure."""
         return 2 if self.case.p2 > 0 else 1
 
+    @property
+    def longest_chain(self) -> int:
+        """The most sweeps a chain of this run may take: the pilot plus the planned cap."""
+        return self.burn_in + (int(self.max_sweeps) if self.targeted and self.max_sweeps else self.sweeps)
+
+    def cost(self) -> CostEstimate:
+        return estimate(self.case, self.sampler, self.chains, self.batches, self.longest_chain)
+
     def chain_spec(self) -> ChainSpec:
         return ChainSpec(self.case, self.sampler, self.burn_in, self.batches, self.seed)
 
@@ -144,9 +154,36 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
     return merged
 
 
+def memory_limit_mb(config: dict) -> float:
+    """The memory a job may use: limits.memory_mb, or 90% of this machine's memory."""
+    limit = (config.get("limits") or {}).get("memory_mb")
+    return float(limit) if limit is not None else 0.9 * machine_memory_mb()
+
+
+def check_budget(run: Run, config: dict, label: str) -> CostEstimate:
+    """The run's cost estimate; ConfigError naming the case, the estimate and the limit if it
+    exceeds the memory limit or limits.cpu_hours."""
+    cost = run.cost()
+    memory = memory_limit_mb(config)
+    if cost.peak_mb > memory:
+        source = "limits.memory_mb" if (config.get("limits") or {}).get("memory_mb") is not None else \
+            "90% of this machine's memory"
+        raise ConfigError(f"{label} is too large for this machine: its estimated peak memory is "
+                          f"{cost.peak_mb:,.0f} MB, above the limit of {memory:,.0f} MB ({source}); "
+                          f"estimate: {cost.describe()}")
+    hours = (config.get("limits") or {}).get("cpu_hours")
+    if hours is not None and cost.cpu_hours > hours:
+        raise ConfigError(f"{label} may need {cost.cpu_hours:,.1f} CPU hours, above limits.cpu_hours = {hours:g}; "
+                          f"estimate: {cost.describe()}")
+    return cost
+
+
 def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
-    """Every case of the config with its settings; raises ConfigError naming the first bad one."""
+    """Every case of the config with its settings; raises ConfigError naming the first bad one.
+    Each case is first costed (a closed form: an oversized case is refused before anything is
+    built), then checked for feasibility (milliseconds, or one cached LP)."""
     validate_config(config)
+    cache = Path(Layout(config.get("results_dir", "results")).feasibility_cache())
     defaults = dict(config["sampling"])
     preset = config.get("preset")
     if preset is not None:
@@ -168,18 +205,20 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
         if sampler == "metropolis" and case.right_wall != "rigid":
             raise ConfigError(f"{label}: metropolis samples the rigid wall only; use hitandrun")
-        if feasibility:
-            for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
-                try:
-                    check_feasible(target.system)
-                except InfeasibleCase as err:
-                    raise ConfigError(f"config case #{n + 1}: {err}") from None
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)
-        runs.append(Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
-                        s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
-                        s.get("target_ess"), s.get("max_work")))
+        run = Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
+                  s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
+                  s.get("target_ess"), s.get("max_work"))
+        check_budget(run, config, label)
+        if feasibility:
+            for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
+                try:
+                    check_feasible(target.system, cache)
+                except InfeasibleCase as err:
+                    raise ConfigError(f"config case #{n + 1}: {err}") from None
+        runs.append(run)
     return runs
 
 

@@ -86,6 +86,10 @@ class Layout:
         return self._path("figures", f"{name}.{ext}")
 
     # --- bookkeeping ----------------------------------------------------------------------
+    def feasibility_cache(self) -> str:
+        """Folder of the LP verdicts of cases no closed form decides (one small JSON per case)."""
+        return self._path("cache", "feasibility")
+
     def log(self, stage: str, name: str) -> str:
         return self._path("logs", stage, f"{name}.log")
 

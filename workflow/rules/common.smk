@@ -51,3 +51,27 @@ def figure_files():
 def chain_runtime(sweeps):
     """Minutes for a chain of `sweeps` sweeps, from the measured ~4e-8 min per sweep per N^3."""
     return lambda w: max(10, int(sweeps(CHAIN_RUNS[w.packing]) * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8))
+
+
+# Resources from each packing's cost estimate (hexresponse.cost), so that a SLURM job asks
+# for what it needs: memory in MB, runtime in minutes (twice the estimate, at least 10).
+COSTS = {name: run.cost() for name, run in CHAIN_RUNS.items()}
+
+
+def _minutes(seconds):
+    return max(10, int(2 * seconds / 60) + 1)
+
+
+def setup_resources():
+    return dict(mem_mb=lambda w: int(COSTS[w.packing].setup_mb) + 1,
+                runtime=lambda w: _minutes(COSTS[w.packing].setup_seconds))
+
+
+def chain_resources(sweeps):
+    """A chain of `sweeps(run)` sweeps (its setup is loaded, not rebuilt)."""
+    return dict(mem_mb=lambda w: int(COSTS[w.packing].chain_mb) + 1,
+                runtime=lambda w: _minutes(sweeps(CHAIN_RUNS[w.packing]) * COSTS[w.packing].sweep_seconds))
+
+
+def merge_resources():
+    return dict(mem_mb=lambda w: int(COSTS[w.case].merge_mb) + 1)

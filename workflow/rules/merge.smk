@@ -15,5 +15,7 @@ rule merge_response:
         LAYOUT.log("merge", "{case}"),
     benchmark:
         LAYOUT.benchmark("merge", "{case}")
+    resources:
+        **merge_resources(),
     script:
         "../scripts/merge_response.py"

@@ -1,0 +1,99 @@
+"""What a case will cost, estimated before any job from its size alone.
+
+Every estimate is a closed form in N and P (no packing is built), so a config with an
+N = 2000 case is judged in microseconds. The forms follow what the jobs hold and do:
+- a packing has n = (N + 1) P - floor((N + 1)/2) grains and about 3n forces;
+- a chain stores `batches` batch means of W per grain; the merge holds every chain of the
+  loaded and the unloaded packing at once;
+- hit-and-run's direction set is dominated by its V modes, one per grain with a down-left
+  contact, each along two lines to the floor and three rows: about n/4 modes of 2N + 5P
+  entries; its setup finds ~3N dense boundary modes by Lanczos with 4x as many vectors;
+- a Metropolis sweep updates every q of the triangle below the load, each over its cone.
+The coefficients were measured on the development machine (benchmarks/bench_scale.py;
+docs/performance.md, "Scale") and are deliberately rounded up: an estimate is a budget.
+"""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+
+from .case import Case
+
+BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
+BYTES_PER_ENTRY = 8.0
+SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made while stacking
+# CPU seconds per sweep, a + b N^c: metropolis updates ~N^2/4 q's, each over its cone (measured
+# 0.71 ms at N = 40, 8.4 ms at N = 80, 101 ms at N = 160); hit-and-run's V modes, ~n/4 of ~12N
+# entries, make it ~N^3 in the limit (measured 1.2 ms at N = 20, 3.7 ms at N = 40)
+SWEEP_SECONDS = {"metropolis": (0.0, 1.3e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2.7)}
+# CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
+# its V modes (one small sparse solve per grain) and boundary modes (Lanczos on ~3N vectors),
+# measured 17 s at N = 40 and 223 s at N = 80
+SETUP_SECONDS = {"metropolis": (0.5, 1.0e-6, 2.0), "hitandrun": (1.0, 2.2e-5, 3.7)}  # a + b N^c
+
+
+def n_grains(N: int, P: int) -> int:
+    return (N + 1) * P - (N + 1) // 2
+
+
+def machine_memory_mb() -> float:
+    """This machine's physical memory (inf where the system does not tell)."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") / 2 ** 20
+    except (ValueError, OSError, AttributeError):
+        return float("inf")
+
+
+@dataclass(frozen=True)
+class CostEstimate:
+    """The budget of one packing: memory of its largest job, and CPU time."""
+
+    case: Case
+    sampler: str
+    setup_mb: float
+    chain_mb: float
+    merge_mb: float
+    setup_seconds: float
+    sweep_seconds: float
+    chain_seconds: float      # the longest chain the plan allows (max_sweeps, or sweeps)
+    chains: int
+
+    @property
+    def peak_mb(self) -> float:
+        return max(self.setup_mb, self.chain_mb, self.merge_mb)
+
+    @property
+    def cpu_hours(self) -> float:
+        return (self.setup_seconds + self.chains * self.chain_seconds) / 3600
+
+    def describe(self) -> str:
+        return (f"peak memory {self.peak_mb:,.0f} MB (setup {self.setup_mb:,.0f}, chain {self.chain_mb:,.0f}, "
+                f"merge {self.merge_mb:,.0f}), setup {self.setup_seconds:,.0f} s, {1e3 * self.sweep_seconds:.3g} ms "
+                f"per sweep, up to {self.cpu_hours:,.1f} CPU hours")
+
+
+def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain: int) -> CostEstimate:
+    """The estimate for `case` sampled by `sampler` with `chains` chains of at most
+    `longest_chain` sweeps, storing `batches` batch means each."""
+    N, P = case.N, case.P
+    n = n_grains(N, P)
+    mb = 1.0 / 2 ** 20
+    system_mb = 3 * n * 6 * SPARSE_BYTES_PER_ENTRY * mb          # A, W_map and their transposes
+    if sampler == "hitandrun":
+        v_entries = (n / 4) * (2 * N + 5 * P)
+        lanczos = 4 * (3 * N + 16) * 3 * n * BYTES_PER_ENTRY       # Krylov vectors of the boundary modes
+        factor = 3 * n * 8 * P * BYTES_PER_ENTRY                     # the shift-invert factor: bandwidth ~ 8P
+        directions_mb = v_entries * SPARSE_BYTES_PER_ENTRY * mb + 3 * N * 3 * n * BYTES_PER_ENTRY * mb
+        setup_mb = BASE_MB + system_mb + directions_mb + (lanczos + factor) * mb
+    else:
+        directions_mb = 0.0
+        setup_mb = BASE_MB + system_mb
+    batch_mb = batches * n * BYTES_PER_ENTRY * mb
+    chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
+    packings = 2 if case.p2 > 0 else 1
+    merge_mb = BASE_MB + 2 * packings * chains * batch_mb
+    a, b, c = SETUP_SECONDS[sampler]
+    a_sweep, b_sweep, c_sweep = SWEEP_SECONDS[sampler]
+    sweep_seconds = (a_sweep + b_sweep * N ** c_sweep) * (P / (2 * N + 1))
+    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, a + b * N ** c, sweep_seconds,
+                        sweep_seconds * longest_chain, chains)
