@@ -1,0 +1,62 @@
+# The extended grid: the paper grid plus N = 60 and 80, at p2 = 0 (p1 = 2, F = 1, the Fig 3
+# family) and under pressure (p1 = p2 = 1, F/p = 10). Run it with
+#   snakemake -j2 --configfile config/extended.yaml
+# (cases is a list, so this file repeats the paper grid; everything else is as in config.yaml).
+# Its results go to results/extended, apart from the paper grid's. Cost per case: docs/performance.md.
+# The paper grid. Add a case by adding a line under `cases`; any sampling setting
+# may be overridden per case. Errors and targets: docs/statistics.md.
+#
+# Chain lengths come from targets: each chain first runs a pilot of burn_in sweeps from a
+# dispersed start, the pilots plan the sweeps that meet the error target and the ESS target
+# on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
+# long, and a second round extends the chains of a packing that still misses a target.
+# The preset picks the targets:
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 2000, capped at 4e9 updates per chain
+#   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values, ESS >= 3000
+results_dir: results/extended
+preset: quick
+
+sampling:
+  sampler: auto        # metropolis for p2 = 0 (rigid wall), hitandrun otherwise
+  chains: 4
+  sweeps: 2048         # the shortest production chain
+  burn_in: 4000        # the pilot
+  batches: 1024       # batch means stored per chain: enough for R-hat over thousands of grains
+  seed: 2026
+  target_abs_err: null # set by the preset (or here, or per case)
+  max_sweeps: 200000
+
+presets:
+  quick: {target_abs_err: 0.01, target_ess: 2000, max_work: 4.0e+9}
+  paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 3000, max_sweeps: 400000}
+
+cases:
+  # Fig 3: p2 = 0, p1 >= 2F/sqrt3 (unconstrained), several N
+  - {N: 10, p1: 2, p2: 0, F: 1}
+  - {N: 20, p1: 2, p2: 0, F: 1}
+  - {N: 30, p1: 2, p2: 0, F: 1}
+  - {N: 40, p1: 2, p2: 0, F: 1}
+  # Fig 4: p1 = p2 = 1, F/p = 5, 10, 15
+  - {N: 20, p1: 1, p2: 1, F: 5}
+  - {N: 20, p1: 1, p2: 1, F: 10}
+  - {N: 20, p1: 1, p2: 1, F: 15}
+  - {N: 30, p1: 1, p2: 1, F: 5}
+  - {N: 30, p1: 1, p2: 1, F: 10}
+  - {N: 30, p1: 1, p2: 1, F: 15}
+  - {N: 40, p1: 1, p2: 1, F: 5}
+  - {N: 40, p1: 1, p2: 1, F: 10}
+  - {N: 40, p1: 1, p2: 1, F: 15}
+  # Beyond the paper: the thermodynamic limit (N = 60 and 80)
+  - {N: 60, p1: 2, p2: 0, F: 1}
+  - {N: 80, p1: 2, p2: 0, F: 1}
+  - {N: 60, p1: 1, p2: 1, F: 10}
+  - {N: 80, p1: 1, p2: 1, F: 10}
+
+analysis:
+  interior_depths: [0.5, 0.8]         # layers of every N in the grid
+  edge_depths: [0.25, 0.5, 0.75]      # h(z) reported here
+
+figures:
+  fig1: {N: 10, P: 21, p1: 1, p2: 1, F: 10, right_wall: rigid, sampler: hitandrun, sweeps: 2000, burn_in: 2000, seed: 1}
+  fig3: {p1: 2, F: 1, right_wall: rigid}
+  fig4: {p: 1, F_over_p: [5, 10, 15], profile_F_over_p: 10, layers: [2, 5, 10, 15], right_wall: rigid}
