@@ -92,6 +92,8 @@ def _metropolis_move(g, q_new, state, tables, scratch):
     """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection.
 
     W_new equals W outside a move, so trial loads need no test of which row they are in.
+    The Jacobian ratio prod W'/prod W is taken as two products, divided once per row (or per
+    16 grains, before a product of small loads can underflow).
     With check_laterals False (p2 = 0 and F/p1 <= sqrt3/2, where no lateral can turn
     negative) the laterals are neither checked nor kept; the caller recomputes them.
     """
@@ -136,33 +138,45 @@ def _metropolis_move(g, q_new, state, tables, scratch):
         row_hi[r] = hi
         lat = start + r
         running = lateral[lat + lo]
+        numerator = 1.0
+        denominator = 1.0
+        factors = 0
+        # a grain's upper-right neighbour is the next grain's upper-left one: each load above
+        # is read once, its down-left share feeding this grain and the rest the next
+        ul = upper_left[start + lo]
+        from_left = (1.0 - q[ul]) * W_new[ul] if ul >= 0 else 0.0
         for c in range(lo, hi + 1):
             h = start + c
-            w = 0.0
-            incoming_right = 0.0
-            ul = upper_left[h]
             ur = upper_right[h]
-            if ul >= 0:
-                w += (1.0 - q[ul]) * W_new[ul]
             if ur >= 0:
-                incoming_right = q[ur] * W_new[ur]
-                w += incoming_right
+                load_above = W_new[ur]
+                incoming_right = q[ur] * load_above
+                w = from_left + incoming_right
+                from_left = load_above - incoming_right
+            else:
+                incoming_right = 0.0
+                w = from_left
+                from_left = 0.0
             W_new[h] = w
-            if is_movable[h]:
-                if w <= 0.0:
-                    q[g] = q_old
-                    _restore(row_start, row_lo, row_hi, i, r, W, W_new)
-                    return 2
-                ratio *= w / W[h]
-                if ratio > 1e150 or ratio < 1e-150:
-                    log_ratio += np.log(ratio)
-                    ratio = 1.0
+            if is_movable[h]:  # a load of 0 makes the ratio 0: the move is rejected below
+                numerator *= w
+                denominator *= W[h]
+                factors += 1
+                if factors == 16:  # before a product of small loads can underflow
+                    ratio *= numerator / denominator
+                    numerator = 1.0
+                    denominator = 1.0
+                    factors = 0
             if check_laterals:
                 running += TWO_OVER_SQRT3 * (q[h] * w - incoming_right)
                 if running < 0.0:
                     q[g] = q_old
                     _restore(row_start, row_lo, row_hi, i, r, W, W_new)
                     return 1
+        ratio *= numerator / denominator  # one division per row, not per grain
+        if ratio > 1e150 or ratio < 1e-150:
+            log_ratio += np.log(ratio)
+            ratio = 1.0
         if check_laterals:
             shift = running - lateral[lat + hi + 1]
             if shift < 0.0:
@@ -172,8 +186,9 @@ def _metropolis_move(g, q_new, state, tables, scratch):
                         _restore(row_start, row_lo, row_hi, i, r, W, W_new)
                         return 1
             row_shift[r] = shift
-    log_ratio += np.log(ratio)
-    if log_ratio < 0.0 and np.random.random() >= np.exp(log_ratio):
+    if log_ratio != 0.0:  # rare: the ratio left [1e-150, 1e150] on the way
+        ratio *= np.exp(log_ratio)
+    if ratio < 1.0 and np.random.random() >= ratio:
         q[g] = q_old
         _restore(row_start, row_lo, row_hi, i, n_layers - 1, W, W_new)
         return 2
