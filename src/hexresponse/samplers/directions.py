@@ -110,7 +110,7 @@ def _project_on_null_space(sub, vector: np.ndarray) -> np.ndarray:
     nearest to it on sub's support (sparse least squares; a dense SVD if that is inexact)."""
     rows = np.unique(sub.nonzero()[0])
     sub = sub[rows].tocsr()
-    y = spla.lsqr(sub.T, vector, atol=1e-15, btol=1e-15, iter_lim=50 * sub.shape[0])[0]
+    y = _least_squares(sub.T, vector)
     mode = vector - sub.T @ y
     if np.abs(sub @ mode).max() > 1e-11 * max(1.0, np.linalg.norm(vector)):
         basis = scipy.linalg.null_space(sub.toarray())
@@ -120,17 +120,21 @@ def _project_on_null_space(sub, vector: np.ndarray) -> np.ndarray:
 
 def _least_squares(sub, rhs: np.ndarray) -> np.ndarray:
     """The least-squares solution of sub x = rhs (sub sparse, with few non-empty rows), by a
-    sparse LU of the normal equations with a 1e-13 ridge and three steps of iterative
-    refinement: several times faster than iterative LSQR on these long, thin supports, and
-    as exact (residual ~1e-15); callers check the residual."""
+    sparse LU of the normal equations with a 1e-13 ridge and up to three steps of iterative
+    refinement (while the residual is above 1e-14): several times faster than iterative
+    LSQR on these long, thin supports, and as exact (residual ~1e-15); callers check it."""
     sub = sp.csc_matrix(sub)
     rows = np.unique(sub.nonzero()[0])
     reduced = sub[rows]
     normal = spla.splu((reduced.T @ reduced + 1e-13 * sp.identity(reduced.shape[1])).tocsc())
     b = rhs[rows]
     x = normal.solve(reduced.T @ b)
+    scale = max(1.0, float(np.abs(b).max()))
     for _ in range(3):  # iterative refinement: the normal equations square the condition number
-        x += normal.solve(reduced.T @ (b - reduced @ x))
+        residual = b - reduced @ x
+        if np.abs(residual).max() < 1e-14 * scale:
+            break
+        x += normal.solve(reduced.T @ residual)
     return x
 
 
@@ -256,14 +260,15 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
 
 BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
+ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
 
 def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
     """Orthonormal basis of {v : A v = 0, v orthogonal to every wheel}, as columns.
 
     Small systems: dense SVDs. Large ones: these are the zero modes of the sparse
-    positive semi-definite M = A^T A + Wh^T Wh, found by shift-invert Lanczos; the gap
-    above zero is ~1e-3 at N = 40, so they come out at machine precision.
+    positive semi-definite M = A^T A + Wh^T Wh, found by block inverse iteration with one
+    sparse LU; the gap above zero is ~1e-3 at N = 40, so they come out at machine precision.
     """
     n = A.shape[1]
     if n <= DENSE_LIMIT:
@@ -273,22 +278,29 @@ def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
         return null @ scipy.linalg.null_space((null.T @ wheels.T.toarray()).T)
     M = (A.T @ A + wheels.T @ wheels).tocsc()
     # the cluster's size if A has full row rank and the wheels are independent: start there
-    # (one Lanczos run instead of several doublings from a guess)
     expected = n - np.unique(A.nonzero()[0]).size - wheels.shape[0]
-    k = min(n - 2, max(64, expected + 16))
+    k = min(n - 2, max(16, expected + 16))
+    # Block inverse iteration: (M + sigma I)^-1 multiplies the zero modes by 1/sigma and the
+    # rest by at most 1/gap (gap ~1e-3 at N = 40), so a few steps isolate the cluster to machine
+    # precision; Rayleigh-Ritz then separates it from the margin. A fixed start keeps the basis
+    # bit-identical between runs.
+    # M + sigma I is symmetric positive definite: a symmetric ordering without pivoting (a Cholesky
+    # in effect) has less fill than the default, 0.95 GB against 1.06 GB of peak at N = 80
+    factor = spla.splu((M + ZERO_SHIFT * sp.identity(n)).tocsc(), permc_spec="MMD_AT_PLUS_A",
+                        diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     while True:
-        # a fixed start vector keeps the basis bit-identical between runs, and a wide Krylov
-        # space keeps ARPACK from missing members of the (highly degenerate) zero cluster
-        start = np.random.default_rng(0).standard_normal(n)
-        values, vectors = spla.eigsh(M, k=k, sigma=-1e-3, which="LM", tol=1e-14, v0=start,
-                                     ncv=min(n, 4 * k))
+        block = np.random.default_rng(0).standard_normal((n, k))
+        for _ in range(4):
+            block, _r = np.linalg.qr(factor.solve(block))
+        values, rotation = np.linalg.eigh(block.T @ (M @ block))
         zero = np.abs(values) < 1e-9
         if zero.sum() <= k - 8 or k == n - 2:  # a margin of non-zero ones: the cluster is complete
             break
         k = min(n - 2, 2 * k)
-    modes = vectors[:, zero]
+    del factor
+    modes = block @ rotation[:, zero]
     if modes.shape[1] and (abs(A @ modes).max() >= 1e-11 or (wheels.shape[0] and abs(wheels @ modes).max() >= 1e-11)):
-        raise SamplerInvariantError("boundary modes from Lanczos are not self-stresses orthogonal to the wheels")
+        raise SamplerInvariantError("boundary modes are not self-stresses orthogonal to the wheels")
     return modes
 
 
@@ -343,8 +355,10 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
                 raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
     boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
-    all_dirs = sp.vstack([wheels, patches, v, strips, sp.csr_matrix(boundary.T)]).tocsr()
+    n_boundary = boundary.shape[1]
+    boundary = sp.csr_matrix(boundary.T)  # the dense copy goes before the set is stacked
+    all_dirs = sp.vstack([wheels, patches, v, strips, boundary]).tocsr()
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(boundary.shape[1]), int(strips.shape[0]))
+                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]))
