@@ -7,7 +7,7 @@ N = 2000 case is judged in microseconds. The forms follow what the jobs hold and
   loaded and the unloaded packing at once;
 - hit-and-run's direction set is dominated by its V modes, one per grain with a down-left
   contact, each along two lines to the floor and three rows: about n/4 modes of 2N + 5P
-  entries; its setup finds ~3N dense boundary modes by Lanczos with 4x as many vectors;
+  entries; its setup finds ~3N dense boundary modes by block inverse iteration with one sparse factor;
 - a Metropolis sweep updates every q of the triangle below the load, each over its cone.
 The coefficients were measured on the development machine (benchmarks/bench_scale.py;
 docs/performance.md, "Scale") and are deliberately rounded up: an estimate is a budget.
@@ -23,13 +23,14 @@ BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
 BYTES_PER_ENTRY = 8.0
 SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made while stacking
 # CPU seconds per sweep, a + b N^c: metropolis updates ~N^2/4 q's, each over its cone (measured
-# 0.71 ms at N = 40, 8.4 ms at N = 80, 101 ms at N = 160); hit-and-run's V modes, ~n/4 of ~12N
-# entries, make it ~N^3 in the limit (measured 1.2 ms at N = 20, 3.7 ms at N = 40)
-SWEEP_SECONDS = {"metropolis": (0.0, 1.3e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2.7)}
+# 0.57 ms at N = 40, and 1.31x less than 8.4 ms at N = 80 and 101 ms at N = 160 before the lean
+# kernel); hit-and-run's V modes, ~n/4 of ~12N entries, make it ~N^3 in the limit (measured
+# 1.2 ms at N = 20, 3.2 ms at N = 40, 18.7 ms at N = 80)
+SWEEP_SECONDS = {"metropolis": (0.0, 1.0e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2.7)}
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
-# its V modes (one small sparse solve per grain) and boundary modes (Lanczos on ~3N vectors),
-# measured 17 s at N = 40 and 223 s at N = 80
-SETUP_SECONDS = {"metropolis": (0.5, 1.0e-6, 2.0), "hitandrun": (1.0, 2.2e-5, 3.7)}  # a + b N^c
+# its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
+# ~3N vectors), measured 7.0 s at N = 40 and 46 s at N = 80
+SETUP_SECONDS = {"metropolis": (0.5, 1.0e-6, 2.0), "hitandrun": (1.0, 3.5e-4, 2.7)}  # a + b N^c
 
 
 def n_grains(N: int, P: int) -> int:
@@ -81,10 +82,10 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     system_mb = 3 * n * 6 * SPARSE_BYTES_PER_ENTRY * mb          # A, W_map and their transposes
     if sampler == "hitandrun":
         v_entries = (n / 4) * (2 * N + 5 * P)
-        lanczos = 4 * (3 * N + 16) * 3 * n * BYTES_PER_ENTRY       # Krylov vectors of the boundary modes
+        block = 4 * (3 * N + 16) * 3 * n * BYTES_PER_ENTRY         # the iterated block and its copies
         factor = 3 * n * 8 * P * BYTES_PER_ENTRY                     # the shift-invert factor: bandwidth ~ 8P
         directions_mb = v_entries * SPARSE_BYTES_PER_ENTRY * mb + 3 * N * 3 * n * BYTES_PER_ENTRY * mb
-        setup_mb = BASE_MB + system_mb + directions_mb + (lanczos + factor) * mb
+        setup_mb = BASE_MB + system_mb + directions_mb + (block + factor) * mb
     else:
         directions_mb = 0.0
         setup_mb = BASE_MB + system_mb
