@@ -28,7 +28,15 @@ def _measure(N: int, sampler: str, sweeps: int) -> dict:
     setup_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     run_chain(case, sampler, 32, 8, 32, 1, 0, setup=setup)  # compile
     result = run_chain(case, sampler, sweeps, 0, 32, 1, 0, setup=setup)
-    return {"N": N, "sampler": sampler, "grains": case.packing.n_grains, "setup_cpu": setup_cpu,
+    shares = ""
+    if setup.directions is not None:  # each direction class's share of a sweep's work (entries touched)
+        d = setup.directions
+        bounds, moves = d.groups()
+        work = [(d.indptr[bounds[k + 1]] - d.indptr[bounds[k]]) / max(bounds[k + 1] - bounds[k], 1) * moves[k]
+                for k in range(len(moves))]
+        shares = " ".join(f"{name} {w / sum(work):.0%}" for name, w in
+                          zip(("wheels", "patches", "V", "strips", "boundary"), work))
+    return {"N": N, "sampler": sampler, "grains": case.packing.n_grains, "setup_cpu": setup_cpu, "shares": shares,
             "setup_mb": setup_mb, "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "us_per_sweep": 1e6 * result.cpu_seconds / result.sweeps,
             "work_per_sweep": result.extra["work_per_sweep"]}
@@ -45,7 +53,7 @@ def main() -> int:
         print(json.dumps(_measure(int(args.one[0]), args.one[1], args.sweeps)))
         return 0
     print(f"{'sampler':<11} {'N':>4} {'grains':>7} {'setup s':>8} {'setup MB':>8} {'peak MB':>8} "
-          f"{'us/sweep':>9} {'work/sweep':>10}")
+          f"{'us/sweep':>9} {'work/sweep':>10}  work by direction class")
     for sampler in args.samplers:
         for N in args.N:
             out = subprocess.run([sys.executable, __file__, "--one", str(N), sampler, "--sweeps", str(args.sweeps)],
@@ -55,7 +63,8 @@ def main() -> int:
                 continue
             r = json.loads(out.stdout.strip().splitlines()[-1])
             print(f"{sampler:<11} {N:>4} {r['grains']:>7} {r['setup_cpu']:>8.2f} {r['setup_mb']:>8.0f} "
-                  f"{r['peak_mb']:>8.0f} {r['us_per_sweep']:>9.0f} {r['work_per_sweep']:>10}", flush=True)
+                  f"{r['peak_mb']:>8.0f} {r['us_per_sweep']:>9.0f} {r['work_per_sweep']:>10}  {r['shares']}",
+                  flush=True)
     return 0
 
 
