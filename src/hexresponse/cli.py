@@ -7,12 +7,13 @@ import signal
 import sys
 
 from .case import Case, CaseError
+from .cost import TooLargeCase, check_budget, estimate
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .io import write_atomic
 from .samplers import SAMPLERS, SamplerError, default_sampler, sampling_problems
 
-USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact)
+USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact, TooLargeCase)
 
 
 def _case_arguments(p: argparse.ArgumentParser) -> None:
@@ -101,6 +102,8 @@ def main(argv=None) -> int:
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
         burn_in = args.burn_in if args.burn_in is not None else args.sweeps // 10
+        # before anything is built: an oversized case is refused by its estimate, in microseconds
+        check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))
         targets = [case.unloaded()] if getattr(args, "unloaded", False) else [case]
         if args.command == "response" and case.p2 > 0:
             targets.append(case.unloaded())

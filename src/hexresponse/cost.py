@@ -98,3 +98,31 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     sweep_seconds = (a_sweep + b_sweep * N ** c_sweep) * (P / (2 * N + 1))
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, a + b * N ** c, sweep_seconds,
                         sweep_seconds * longest_chain, chains)
+
+
+class TooLargeCase(ValueError):
+    """A case whose estimate exceeds a budget; the message names the case, the estimate and the limit."""
+
+    def __init__(self, message: str, cost: CostEstimate, limit: float):
+        super().__init__(message)
+        self.cost = cost
+        self.limit = limit
+
+
+def check_budget(cost: CostEstimate, memory_mb: float | None = None, cpu_hours: float | None = None,
+                 label: str | None = None, memory_source: str = "the memory limit",
+                 cpu_source: str = "the CPU limit") -> CostEstimate:
+    """Raise TooLargeCase if the estimate's peak memory exceeds memory_mb (default: 90% of this
+    machine's) or its CPU time exceeds cpu_hours; return the estimate otherwise. The sources
+    name where each limit comes from, for the message."""
+    label = label or cost.case.describe()
+    if memory_mb is None:
+        memory_mb, memory_source = 0.9 * machine_memory_mb(), "90% of this machine's memory"
+    if cost.peak_mb > memory_mb:
+        raise TooLargeCase(f"{label} is too large for this machine: its estimated peak memory is "
+                           f"{cost.peak_mb:,.0f} MB, above the limit of {memory_mb:,.0f} MB ({memory_source}); "
+                           f"estimate: {cost.describe()}", cost, memory_mb)
+    if cpu_hours is not None and cost.cpu_hours > cpu_hours:
+        raise TooLargeCase(f"{label} may need {cost.cpu_hours:,.1f} CPU hours, above {cpu_source} = {cpu_hours:g}; "
+                           f"estimate: {cost.describe()}", cost, cpu_hours)
+    return cost

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
-from .cost import CostEstimate, estimate, machine_memory_mb
+from .cost import CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import Layout
 from .samplers import default_sampler, sampling_problems
@@ -154,28 +154,15 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
     return merged
 
 
-def memory_limit_mb(config: dict) -> float:
-    """The memory a job may use: limits.memory_mb, or 90% of this machine's memory."""
-    limit = (config.get("limits") or {}).get("memory_mb")
-    return float(limit) if limit is not None else 0.9 * machine_memory_mb()
-
-
-def check_budget(run: Run, config: dict, label: str) -> CostEstimate:
+def check_run_budget(run: Run, config: dict, label: str) -> CostEstimate:
     """The run's cost estimate; ConfigError naming the case, the estimate and the limit if it
-    exceeds the memory limit or limits.cpu_hours."""
-    cost = run.cost()
-    memory = memory_limit_mb(config)
-    if cost.peak_mb > memory:
-        source = "limits.memory_mb" if (config.get("limits") or {}).get("memory_mb") is not None else \
-            "90% of this machine's memory"
-        raise ConfigError(f"{label} is too large for this machine: its estimated peak memory is "
-                          f"{cost.peak_mb:,.0f} MB, above the limit of {memory:,.0f} MB ({source}); "
-                          f"estimate: {cost.describe()}")
-    hours = (config.get("limits") or {}).get("cpu_hours")
-    if hours is not None and cost.cpu_hours > hours:
-        raise ConfigError(f"{label} may need {cost.cpu_hours:,.1f} CPU hours, above limits.cpu_hours = {hours:g}; "
-                          f"estimate: {cost.describe()}")
-    return cost
+    exceeds limits.memory_mb (default 90% of this machine's memory) or limits.cpu_hours."""
+    limits = config.get("limits") or {}
+    try:
+        return check_budget(run.cost(), limits.get("memory_mb"), limits.get("cpu_hours"), label,
+                            "limits.memory_mb", "limits.cpu_hours")
+    except TooLargeCase as err:
+        raise ConfigError(str(err)) from None
 
 
 def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
@@ -211,7 +198,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         run = Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
                   s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
                   s.get("target_ess"), s.get("max_work"))
-        check_budget(run, config, label)
+        check_run_budget(run, config, label)
         if feasibility:
             for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
                 try:
