@@ -46,7 +46,7 @@ def test_exact_dataset_layout(tmp_path):
     (["response", "--N", "2", "--P", "3", "--p1", "0.1", "--p2", "0", "--F", "10", "--sweeps", "320"], "infeasible"),
     (["sample", *CASE, "--right-wall", "piston", "--sampler", "metropolis", "--sweeps", "320"], "hitandrun"),
     (["exact", "--N", "3", "--P", "7", "--p1", "1", "--p2", "1", "--F", "1"], "exceeds"),
-    (["response", "--N", "2000", "--p1", "1", "--p2", "1", "--F", "10", "--sweeps", "320"], "too large for this machine"),
+    (["response", "--N", "2000", "--p1", "1", "--p2", "1", "--F", "10", "--sweeps", "320"], "too large for this"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
     path = tmp_path / "out.nc"
