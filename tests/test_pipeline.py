@@ -176,3 +176,11 @@ def test_cost_estimates_grow_with_the_packing_and_build_nothing():
     huge = Case.build(2000, 1.0, 1.0, 10.0)
     estimate(huge, "hitandrun", 4, 1024, 10000)
     assert "packing" not in huge.__dict__ and "system" not in huge.__dict__
+
+
+def test_the_extended_grid_is_valid_and_adds_n60_and_n80():
+    config = yaml.safe_load((ROOT / "config" / "extended.yaml").read_text())
+    runs = runs_from_config(config)
+    added = {(r.case.N, r.case.p2) for r in runs if r.case.N > 40}
+    assert added == {(60, 0.0), (80, 0.0), (60, 1.0), (80, 1.0)}
+    assert config["results_dir"] != yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["results_dir"]
