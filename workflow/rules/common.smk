@@ -48,11 +48,6 @@ def figure_files():
     return [LAYOUT.figure(entry.name, ext) for entry in REGISTRY for ext in FORMATS]
 
 
-def chain_runtime(sweeps):
-    """Minutes for a chain of `sweeps` sweeps, from the measured ~4e-8 min per sweep per N^3."""
-    return lambda w: max(10, int(sweeps(CHAIN_RUNS[w.packing]) * CHAIN_RUNS[w.packing].case.N ** 3 * 4e-8))
-
-
 # Resources from each packing's cost estimate (hexresponse.cost), so that a SLURM job asks
 # for what it needs: memory in MB, runtime in minutes (twice the estimate, at least 10).
 COSTS = {name: run.cost() for name, run in CHAIN_RUNS.items()}
