@@ -36,6 +36,22 @@ def lateral_index(packing: Packing, i: int, k: int) -> int:
     return int(packing.row_start[i] + i + k)
 
 
+@numba.njit(cache=True, inline="always")
+def _load_from_above(g, q, W, upper_left, upper_right):
+    """(W, b) of grain g below the top row: the load it receives, (1 - q_ul) W_ul + q_ur W_ur,
+    and b = q_ur W_ur, the part that comes down-left from its upper-right neighbour."""
+    w = 0.0
+    incoming_right = 0.0
+    ul = upper_left[g]
+    ur = upper_right[g]
+    if ul >= 0:
+        w += (1.0 - q[ul]) * W[ul]
+    if ur >= 0:
+        incoming_right = q[ur] * W[ur]
+        w += incoming_right
+    return w, incoming_right
+
+
 @numba.njit(cache=True)
 def forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W, lateral):
     """Fill W (per grain) and lateral (per row slot) from q; pure, no allocation."""
@@ -51,16 +67,7 @@ def forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W, lateral
                 W[g] = top_load[k]
                 incoming_right = 0.5 * top_load[k]
             else:
-                w = 0.0
-                incoming_right = 0.0
-                ul = upper_left[g]
-                ur = upper_right[g]
-                if ul >= 0:
-                    w += (1.0 - q[ul]) * W[ul]
-                if ur >= 0:
-                    incoming_right = q[ur] * W[ur]
-                    w += incoming_right
-                W[g] = w
+                W[g], incoming_right = _load_from_above(g, q, W, upper_left, upper_right)
             lateral[lat + k + 1] = lateral[lat + k] + TWO_OVER_SQRT3 * (q[g] * W[g] - incoming_right)
 
 
@@ -86,14 +93,7 @@ def _constructed_q(q_fixed, q_wish, top_load, p1, floor, eps, mirror, row_start,
                 W[g] = top_load[k]
                 incoming_right = 0.5 * top_load[k]
             else:
-                incoming_right = 0.0
-                w = 0.0
-                if upper_left[g] >= 0:
-                    w += (1.0 - q[upper_left[g]]) * W[upper_left[g]]
-                if upper_right[g] >= 0:
-                    incoming_right = q[upper_right[g]] * W[upper_right[g]]
-                    w += incoming_right
-                W[g] = w
+                W[g], incoming_right = _load_from_above(g, q, W, upper_left, upper_right)
             if not np.isnan(q_fixed[g]):
                 q[g] = q_fixed[g]
             elif mirror and 2 * k + 1 == n:
