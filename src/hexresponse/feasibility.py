@@ -62,17 +62,19 @@ def _scale(system: ForceSystem) -> float:
     return max(ld.p1, ld.p2, ld.F, 1e-12)
 
 
-def _lp(c, A_eq, b_eq, bounds, A_ub=None, b_ub=None):
-    return linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs")
+def _lp(c, A_eq, b_eq, bounds, A_ub=None, b_ub=None, options=None):
+    return linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=options)
+
+
+def _end_grains_fail(system: ForceSystem) -> bool:
+    return end_grain_slack(system) < -1e-12 * _scale(system)
 
 
 def _infeasibility_reason(system: ForceSystem) -> str:
-    pk, ld = system.packing, system.loads
-    top = ld.top_load(pk)
-    # The end grains of the top row have only one diagonal below them: F4 = p1 - W_ext/sqrt3.
-    if ld.p1 < top[0] / SQRT3 - 1e-12:
+    ld = system.loads
+    if _end_grains_fail(system):
         return (f"the end grains of the top row cannot balance: they need p1 >= p2/sqrt3 = "
-                f"{top[0] / SQRT3:.4g}")
+                f"{ld.p1 - end_grain_slack(system):.4g}")
     return ("no non-negative contact forces balance every grain "
             f"(the overload F/p1 = {ld.F / max(ld.p1, 1e-300):.3g} is too large for a packing this narrow, "
             "or the pressures are incompatible)")
@@ -125,8 +127,7 @@ def _lateral_variables(system: ForceSystem) -> np.ndarray:
 
 def decide(system: ForceSystem) -> Verdict | None:
     """Feasibility without an LP, or None where only the LP can tell."""
-    slack = end_grain_slack(system)
-    if slack < -1e-12 * _scale(system):
+    if _end_grains_fail(system):
         return Verdict(False, "end grains", _infeasibility_reason(system))
     if in_qmodel_regime(system):
         return Verdict(True, "q-model regime")
@@ -167,8 +168,7 @@ def feasibility(system: ForceSystem, cache: Path | None = None, lp_seconds: floa
     verdict = decide(system) or _cached(cache, system)
     if verdict is not None:
         return verdict
-    res = linprog(np.zeros(system.n_vars), A_eq=system.A.tocsc(), b_eq=system.b, bounds=(0, None), method="highs",
-                  options={"time_limit": float(lp_seconds)})
+    res = _lp(np.zeros(system.n_vars), system.A.tocsc(), system.b, (0, None), options={"time_limit": float(lp_seconds)})
     if res.status not in (0, 2):
         raise InfeasibleCase(f"{describe_case(system)}: feasibility is undecided (no state could be constructed, "
                              f"and the linear program stopped after {lp_seconds:g} s: {res.message})")
