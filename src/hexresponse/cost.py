@@ -83,7 +83,7 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     if sampler == "hitandrun":
         v_entries = (n / 4) * (2 * N + 5 * P)
         block = 4 * (3 * N + 16) * 3 * n * BYTES_PER_ENTRY         # the iterated block and its copies
-        factor = 3 * n * 8 * P * BYTES_PER_ENTRY                     # the shift-invert factor: bandwidth ~ 8P
+        factor = 3 * n * 8 * P * BYTES_PER_ENTRY                     # the inverse iteration's factor: bandwidth ~ 8P
         directions_mb = v_entries * SPARSE_BYTES_PER_ENTRY * mb + 3 * N * 3 * n * BYTES_PER_ENTRY * mb
         setup_mb = BASE_MB + system_mb + directions_mb + (block + factor) * mb
     else:
@@ -93,11 +93,14 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
-    a, b, c = SETUP_SECONDS[sampler]
-    a_sweep, b_sweep, c_sweep = SWEEP_SECONDS[sampler]
-    sweep_seconds = (a_sweep + b_sweep * N ** c_sweep) * (P / (2 * N + 1))
-    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, a + b * N ** c, sweep_seconds,
-                        sweep_seconds * longest_chain, chains)
+    sweep_seconds = _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
+    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, _power_law(SETUP_SECONDS[sampler], N),
+                        sweep_seconds, sweep_seconds * longest_chain, chains)
+
+
+def _power_law(law: tuple[float, float, float], N: int) -> float:
+    a, b, c = law
+    return a + b * N ** c
 
 
 class TooLargeCase(ValueError):

@@ -17,7 +17,7 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   the null space, computed once by sparse or dense linear algebra (none under pressure
   in every packing measured: wheels and patches span it).
 Wheels, patches and the complement span the null space, which makes the sampler exact;
-V modes only speed it up. Built once per packing (about 20 s at N = 40, 4 min at N = 80) and stored
+V modes only speed it up. Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
 by `setups`.
 """
 from __future__ import annotations

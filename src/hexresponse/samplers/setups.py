@@ -15,7 +15,7 @@ from .directions import DirectionSet, direction_set
 
 @dataclass
 class Setup:
-    """The hull and, for hitandrun, the direction set (about 20 s at N = 40 under pressure)."""
+    """The hull and, for hitandrun, the direction set (about 7 s at N = 40 under pressure)."""
 
     hull: Hull
     directions: DirectionSet | None = None
