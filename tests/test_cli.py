@@ -37,6 +37,17 @@ def test_exact_dataset_layout(tmp_path):
         assert attr in ds.attrs
 
 
+def test_exact_in_the_qmodel_regime_writes_rationals(tmp_path):
+    # dimension 10, beyond vertex enumeration: the q-model rationals answer instead
+    path = tmp_path / "exact.nc"
+    out = run("exact", "--N", "4", "--P", "9", "--p1", "1", "--p2", "0", "--F", "0.5", "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    ds = xr.open_dataset(path)
+    assert ds.attrs["exact_method"] == "qmodel"
+    assert ds.G_rational.values[4, 2] == "1/11" and ds.G_rational.values[4, 0] == ""
+    assert ds.G.values[4, 2] == pytest.approx(1 / 11, abs=1e-15)
+
+
 @pytest.mark.parametrize("args,message", [
     (["exact", "--N", "3", "--P", "6", "--p1", "1", "--p2", "0", "--F", "1"], "P must be odd"),
     (["exact", "--N", "0", "--p1", "1", "--p2", "0", "--F", "1"], "N must be >= 1"),

@@ -33,7 +33,7 @@ def edge_row(packing, values, i):
 @pytest.mark.parametrize("wall,N,layer,expected", REFERENCE_TABLE)
 def test_reference_table_by_centroid(wall, N, layer, expected):
     case = Case.build(N, 2.0, 0.0, 1.0, right_wall=wall)
-    G = exact_response(case.packing, case.loads)["G"]
+    G = exact_response(case.packing, case.loads, method="centroid")["G"]
     row = edge_row(case.packing, G, layer)
     want = [Fraction(s) for s in expected.split()]
     assert [Fraction(g).limit_denominator(1000) for g in row] == want
@@ -47,10 +47,10 @@ def test_reference_table_by_qmodel_rationals(wall, N, layer, expected):
     assert edge_row(packing, exact, layer) == [Fraction(s) for s in expected.split()]
 
 
-@pytest.mark.parametrize("N", [2, 3])
-def test_centroid_agrees_with_qmodel(N):
-    case = Case.build(N, 2.0, 0.0, 1.0)
-    G = exact_response(case.packing, case.loads)["G"]
+@pytest.mark.parametrize("N,P", [(2, 5), (3, 7), (3, 5), (2, 3)])
+def test_centroid_agrees_with_qmodel(N, P):
+    case = Case.build(N, 2.0, 0.0, 1.0, P=P)   # P < 2N + 1: the triangle meets the walls
+    G = exact_response(case.packing, case.loads, method="centroid")["G"]
     rationals = qmodel_rationals(case.packing)
     assert len(rationals) > 0
     for g, value in rationals.items():
@@ -62,7 +62,7 @@ def test_centroid_agrees_with_qmodel(N):
 def test_qmodel_holds_throughout_unconstrained_regime():
     # F/p1 = sqrt3/2 exactly is the edge of the unconstrained regime: still the q-model.
     case = Case.build(3, 2 / np.sqrt(3), 0.0, 1.0)
-    G = exact_response(case.packing, case.loads)["G"]
+    G = exact_response(case.packing, case.loads, method="centroid")["G"]
     for g, value in qmodel_rationals(case.packing).items():
         assert G[g] == pytest.approx(float(value), abs=1e-9)
 
@@ -114,3 +114,35 @@ def test_too_large_is_refused_clearly():
     assert polytope_dimension(case.system) > MAX_EXACT_DIMENSION
     with pytest.raises(TooLargeForExact, match="N=3"):
         centroid(case.system)
+
+
+def test_auto_routes_the_qmodel_regime_to_the_rationals():
+    inside = Case.build(4, 1.0, 0.0, 0.5, P=9)     # dimension 10: beyond the centroid's reach
+    result = exact_response(inside.packing, inside.loads)
+    assert result["method"] == "qmodel"
+    pk = inside.packing
+    assert result["G_rational"][pk.grain_index(4, pk.edge_column(4, "right"))] == "1/11"
+    rows = np.add.reduceat(result["G"], inside.packing.row_start[:-1])
+    assert np.allclose(rows, 1.0, atol=1e-14)
+    constrained = Case.build(3, 1.0, 0.0, 3.0)     # F/p1 > sqrt3/2: laterals bind, the centroid
+    assert exact_response(constrained.packing, constrained.loads)["method"] == "centroid"
+    with pytest.raises(ValueError, match="outside the q-model regime"):
+        exact_response(constrained.packing, constrained.loads, method="qmodel")
+
+
+@pytest.mark.parametrize("N", range(1, 7))
+def test_bottom_edge_follows_two_over_n_squared_plus_n_plus_two(N):
+    # the bottom grain on a lattice direction: 1/2, 1/4, 1/7, 1/11, 1/16, 1/22 (N = 7, 8 by hand: 1/29, 1/37)
+    packing = Packing(N, 2 * N + 1)
+    rationals = qmodel_rationals(packing)
+    for side in ("left", "right"):
+        assert rationals[packing.grain_index(N, packing.edge_column(N, side))] == Fraction(2, N * N + N + 2)
+    rows = {}
+    for g, value in rationals.items():
+        rows[packing.layer_of[g]] = rows.get(packing.layer_of[g], 0) + value
+    assert set(rows.values()) == {1}   # the sum rule, exactly
+
+
+def test_qmodel_refuses_beyond_its_reach():
+    with pytest.raises(TooLargeForExact, match="N <= 8"):
+        qmodel_rationals(Packing(9, 19))

@@ -1,24 +1,25 @@
 """Exact responses of tiny packings.
 
-Two independent methods:
+Two independent methods (`exact_response` picks the rationals in their regime):
 - `centroid`: the centroid of the force polytope within its affine hull, by vertex
   enumeration and a cone triangulation from an interior point (qhull). Any wall,
   pressure and overload. Exact up to floating-point round-off (about 1e-12).
 - `qmodel_rationals`: for the rigid wall with p2 = 0 and F/p1 <= sqrt3/2, the q's are
   independent on [0, 1] with density prod W (a polynomial), so <W> is a ratio of
-  polynomial integrals over [0,1]^M, computed in exact rationals.
+  polynomial integrals over [0,1]^M, computed in exact rationals layer by layer
+  (N <= 8 within a minute).
 Because W is linear in the forces, <W> is W at the centroid.
 """
 from __future__ import annotations
 
 from fractions import Fraction
-from math import factorial
+from math import comb, factorial
 
 import numpy as np
 import scipy.linalg
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
-from .feasibility import analyse, describe_case
+from .feasibility import analyse, describe_case, in_qmodel_regime
 from .forces import ForceSystem, Loads
 from .geometry import Packing
 from .qcoords import QMap
@@ -89,85 +90,155 @@ def mean_load(packing: Packing, loads: Loads) -> np.ndarray:
     return system.W(centroid(system))
 
 
-def exact_response(packing: Packing, loads: Loads) -> dict:
-    """Exact <W>, <W>_0 and G(i,j) per grain by the polytope centroid."""
+def exact_response(packing: Packing, loads: Loads, method: str = "auto") -> dict:
+    """Exact <W>, <W>_0 and G(i,j) per grain.
+
+    method "centroid": the polytope centroid (any case of dimension <= 7); "qmodel": the
+    q-model rationals (rigid wall, p2 = 0, F/p1 <= sqrt3/2, N <= 8); "auto": the rationals in
+    their regime, else the centroid. With the rationals, "G_rational" holds them per grain
+    ("" outside the loaded triangle, where G = 0); otherwise it is None.
+    """
+    if method not in ("auto", "centroid", "qmodel"):
+        raise ValueError(f"unknown exact method {method!r}")
+    system = ForceSystem(packing, loads)
+    if method == "qmodel" or (method == "auto" and in_qmodel_regime(system)):
+        if not in_qmodel_regime(system):
+            raise ValueError(f"{describe_case(system)}: outside the q-model regime (rigid wall, p2 = 0, "
+                             "F/p1 <= sqrt3/2)")
+        rationals = qmodel_rationals(packing)
+        G_rational = [""] * packing.n_grains
+        G = np.zeros(packing.n_grains)
+        for g, value in rationals.items():
+            G_rational[g] = f"{value.numerator}/{value.denominator}"
+            G[g] = float(value)
+        return {"W": G * loads.F, "W0": np.zeros_like(G), "G": G, "method": "qmodel", "G_rational": G_rational}
     W = mean_load(packing, loads)
     W0 = mean_load(packing, loads.without_overload()) if loads.p2 > 0 else np.zeros_like(W)
-    return {"W": W, "W0": W0, "G": (W - W0) / loads.F}
+    return {"W": W, "W0": W0, "G": (W - W0) / loads.F, "method": "centroid", "G_rational": None}
 
 
 # --- exact rationals for the q-model -------------------------------------------------
-Poly = dict  # {exponent tuple: Fraction}
+# In the q-model regime the splits of the loads are free: grain u sends L_u = q_u W_u down-left
+# and R_u = W_u - L_u down-right, with L_u uniform on [0, W_u] (the Jacobian prod W turns the
+# uniform measure on the forces into this one). Integrating layer by layer from the floor up,
+# the volume below layer i is a homogeneous polynomial in that layer's loads, and so is the
+# volume weighted by any load below; each layer's splits integrate by the Beta function,
+#     int_0^W L^m (W - L)^n dL = W^(m+n+1) m! n! / (m+n+1)!.
+# The polynomials live in a layer's handful of variables, never in all the q's at once.
+MAX_QMODEL_N = 8  # N = 8 takes ~45 s here, N = 9 ~8 min (docs/model.md, "Exact values")
+
+Poly = dict  # {exponent tuple over one layer's loads: coefficient}
 
 
-def _poly_mul(a: Poly, b: Poly) -> Poly:
-    out: Poly = {}
-    for ea, ca in a.items():
-        for eb, cb in b.items():
-            e = tuple(x + y for x, y in zip(ea, eb))
-            out[e] = out.get(e, 0) + ca * cb
-    return {e: c for e, c in out.items() if c != 0}
+def _beta(m: int, n: int) -> Fraction:
+    return Fraction(factorial(m) * factorial(n), factorial(m + n + 1))
 
 
-def _poly_add(a: Poly, b: Poly) -> Poly:
-    out = dict(a)
-    for e, c in b.items():
-        out[e] = out.get(e, 0) + c
-    return {e: c for e, c in out.items() if c != 0}
+def _add_term(poly: Poly, key: tuple, value) -> None:
+    poly[key] = poly.get(key, 0) + value
 
 
-def _poly_integral(a: Poly) -> Fraction:
-    total = Fraction(0)
-    for e, c in a.items():
-        term = Fraction(c)
-        for k in e:
-            term /= k + 1
-        total += term
-    return total
+def _lift(poly: Poly, children: list[int], parents: list[int], upper_left: np.ndarray,
+          upper_right: np.ndarray, q_fixed: np.ndarray) -> Poly:
+    """A polynomial in the loads of `children` (layer i+1) -> one in the loads of `parents`
+    (layer i), integrating the parents' free splits.
+
+    Each child's load is R of its upper-left parent plus L of its upper-right one; it is
+    expanded binomially, and a parent is integrated as soon as all its children are in.
+    Exponent layout while lifting: [child loads | L per parent | R per parent | parent loads].
+    """
+    nc, n_par = len(children), len(parents)
+    column = {u: k for k, u in enumerate(parents)}
+    L0, R0, W0 = nc, nc + n_par, nc + 2 * n_par
+    pending = dict.fromkeys(parents, 0)
+    for c in children:
+        for u in (upper_left[c], upper_right[c]):
+            if u in column:
+                pending[u] += 1
+    current = {e + (0,) * (3 * n_par): v for e, v in poly.items()}
+    for k, c in enumerate(children):
+        from_left = column.get(upper_left[c])    # gives its R share
+        from_right = column.get(upper_right[c])  # gives its L share
+        lifted: Poly = {}
+        for e, v in current.items():
+            power = e[k]
+            base = list(e)
+            base[k] = 0
+            for r in range(power + 1):
+                if (from_left is None and r) or (from_right is None and power - r):
+                    continue
+                t = base.copy()
+                if from_left is not None:
+                    t[R0 + from_left] += r
+                if from_right is not None:
+                    t[L0 + from_right] += power - r
+                both = from_left is not None and from_right is not None
+                _add_term(lifted, tuple(t), v * comb(power, r) if both else v)
+        current = lifted
+        for p in (from_left, from_right):
+            if p is None:
+                continue
+            u = parents[p]
+            pending[u] -= 1
+            if pending[u]:
+                continue
+            q = q_fixed[u]
+            q = None if np.isnan(q) else Fraction(q).limit_denominator(2)
+            integrated: Poly = {}
+            for e, v in current.items():
+                m, n = e[L0 + p], e[R0 + p]
+                t = list(e)
+                t[L0 + p] = t[R0 + p] = 0
+                if q is None:
+                    t[W0 + p] += m + n + 1
+                    value = v * _beta(m, n)
+                else:
+                    t[W0 + p] += m + n
+                    value = v * (q ** m * (1 - q) ** n)
+                    if not value:
+                        continue
+                _add_term(integrated, tuple(t), value)
+            current = integrated
+    return {e[W0:]: v for e, v in current.items()}
 
 
-def qmodel_rationals(packing: Packing, F: Fraction = Fraction(1)) -> dict[int, Fraction]:
+def qmodel_rationals(packing: Packing, max_N: int = MAX_QMODEL_N) -> dict[int, Fraction]:
     """Exact <W(g)>/F for the rigid wall, p2 = 0, F/p1 <= sqrt3/2 (no lateral force binds).
 
-    Returns {grain: Fraction} for every grain inside the loaded triangle.
+    Returns {grain: Fraction} for every grain inside the loaded triangle (elsewhere W = 0).
     """
     if packing.right_wall != "rigid":
         raise ValueError("the q-model rationals hold for the rigid right wall only")
+    if packing.N > max_N:
+        raise TooLargeForExact(f"N={packing.N}: the exact q-model rationals are limited to N <= {max_N} "
+                               f"(N = 8 takes about a minute, and each layer more about ten times longer)")
     qmap = QMap(ForceSystem(packing, Loads(1.0, 0.0, 1.0)))
     W_half, _ = qmap.loads_and_laterals(np.full(packing.n_grains, 0.5))
     carries = W_half > 0
-    free = np.flatnonzero(np.isnan(qmap.q_fixed) & carries)
-    var = {int(g): k for k, g in enumerate(free)}
-    M = len(free)
-    zero = (0,) * M
+    upper_left, upper_right = packing.neighbours[:, 0], packing.neighbours[:, 1]
+    layers = [[int(g) for g in np.flatnonzero(carries & (packing.layer_of == i))] for i in range(packing.N + 1)]
+    observed = [int(g) for g in np.flatnonzero(carries)]
+    slot = {g: s for s, g in enumerate(observed)}
 
-    def const(c) -> Poly:
-        return {zero: Fraction(c)} if c != 0 else {}
+    def unit(g: int) -> np.ndarray:
+        v = np.zeros(len(observed), dtype=object)
+        v[slot[g]] = Fraction(1)
+        return v
 
-    def q_poly(g: int) -> Poly:
-        if g in var:
-            e = [0] * M
-            e[var[g]] = 1
-            return {tuple(e): Fraction(1)}
-        fixed = qmap.q_fixed[g]
-        # a grain that carries nothing has no q; its value is irrelevant
-        return const(Fraction(1, 2) if np.isnan(fixed) else Fraction(fixed).limit_denominator(2))
+    def times_load(poly: Poly, k: int, g: int, into: Poly) -> None:
+        for e, v in poly.items():
+            _add_term(into, e[:k] + (e[k] + 1,) + e[k + 1:], v * unit(g))
 
-    W: dict[int, Poly] = {}
-    for g in range(packing.n_grains):
-        if packing.layer_of[g] == 0:
-            W[g] = const(F if g == packing.grain_index(0, packing.j0) else 0)
-            continue
-        w: Poly = {}
-        ul, ur = packing.neighbours[g, 0], packing.neighbours[g, 1]
-        if ul >= 0:
-            w = _poly_add(w, _poly_mul(_poly_add(const(1), {e: -c for e, c in q_poly(ul).items()}), W[ul]))
-        if ur >= 0:
-            w = _poly_add(w, _poly_mul(q_poly(ur), W[ur]))
-        W[g] = w
-    weight = const(1)
-    for g in free:
-        weight = _poly_mul(weight, W[int(g)])
-    Z = _poly_integral(weight)
-    return {int(g): _poly_integral(_poly_mul(W[int(g)], weight)) / Z / F
-            for g in np.flatnonzero(carries)}
+    # volume: the polytope's volume below a layer; weighted: the same with one load inserted, per grain
+    volume: Poly = {(0,) * len(layers[-1]): Fraction(1)}
+    weighted: Poly = {}
+    for k, g in enumerate(layers[-1]):
+        times_load(volume, k, g, weighted)
+    for i in range(packing.N - 1, -1, -1):
+        args = (layers[i + 1], layers[i], upper_left, upper_right, qmap.q_fixed)
+        volume, weighted = _lift(volume, *args), _lift(weighted, *args)
+        for k, g in enumerate(layers[i]):
+            times_load(volume, k, g, weighted)
+    (Z,) = volume.values()        # both are monomials in the top grain's load, F^d and F^(d+1)
+    (moments,) = weighted.values()
+    return {g: moments[slot[g]] / Z for g in observed}

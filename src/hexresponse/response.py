@@ -259,8 +259,16 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
 
 
 def exact_dataset(case: Case, history: str | None = None) -> xr.Dataset:
+    """The exact response as a dataset; in the q-model regime it also holds the rationals,
+    as strings "p/q" on the (i, j) grid ("" where G = 0 or no grain exists)."""
     result = exact_response(case.packing, case.loads)
     zeros = np.zeros(case.packing.n_grains)
     attrs = provenance(history, sampler="exact", sweeps=0, chains=0, seed=0, rhat_max=1.0, ess_min=float("inf"),
-                       ess_bulk_min=float("inf"), ess_tail_min=float("inf"), converged=1)
-    return response_dataset(case, result["W"], zeros, result["W0"], zeros, attrs)
+                       ess_bulk_min=float("inf"), ess_tail_min=float("inf"), converged=1,
+                       exact_method=result["method"])
+    ds = response_dataset(case, result["W"], zeros, result["W0"], zeros, attrs)
+    if result["G_rational"] is not None:
+        grid = np.full((case.packing.N + 1, case.packing.P), "", dtype=object)
+        grid[case.packing.layer_of, case.packing.column_of] = result["G_rational"]
+        ds["G_rational"] = (("i", "j"), grid, {"long_name": "response G as an exact rational p/q", "units": "1"})
+    return ds
