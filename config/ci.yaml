@@ -23,12 +23,20 @@ cases:
   - {N: 6, p1: 1, p2: 1, F: 5}
   - {N: 6, p1: 1, p2: 1, F: 10}
   - {N: 8, p1: 1, p2: 1, F: 10}
+  # Fig 6 at N = 8 (its rigid F/p1 = 0.5 and F/p = 10 cases are above), and the width check
+  - {N: 8, p1: 2, p2: 0, F: 1, right_wall: piston}
+  - {N: 8, p1: 2, p2: 0, F: 6}
+  - {N: 8, p1: 2, p2: 0, F: 6, right_wall: piston}
+  - {N: 8, p1: 1, p2: 1, F: 10, right_wall: piston}
+  - {N: 6, P: 25, p1: 1, p2: 1, F: 10}
 
 analysis:
   interior_depths: [0.5]
   edge_depths: [0.25, 0.5, 0.75]
+  width_check: {N: 6, P: 25, p: 1, F_over_p: 10}
 
 figures:
   fig1: {N: 4, P: 9, p1: 1, p2: 1, F: 3, right_wall: rigid, sampler: hitandrun, sweeps: 64, burn_in: 64, seed: 1}
   fig3: {p1: 2, F: 1, right_wall: rigid}
   fig4: {p: 1, F_over_p: [5, 10], profile_F_over_p: 10, layers: [1, 2, 4, 5]}
+  fig6: {N: 8, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}

@@ -41,12 +41,21 @@ cases:
   - {N: 40, p1: 1, p2: 1, F: 5}
   - {N: 40, p1: 1, p2: 1, F: 10}
   - {N: 40, p1: 1, p2: 1, F: 15}
+  # Fig 6: the other right wall (rigid cases above) at N = 20, p2 = 0 with F/p1 = 0.5 and 3, and F/p = 10
+  - {N: 20, p1: 2, p2: 0, F: 1, right_wall: piston}
+  - {N: 20, p1: 2, p2: 0, F: 6}
+  - {N: 20, p1: 2, p2: 0, F: 6, right_wall: piston}
+  - {N: 20, p1: 1, p2: 1, F: 10, right_wall: piston}
+  # the width check: P = 4N + 1 against the Fig 4 case at P = 2N + 1
+  - {N: 20, P: 81, p1: 1, p2: 1, F: 10}
 
 analysis:
   interior_depths: [0.5, 0.8]         # layers of every N in the grid
   edge_depths: [0.25, 0.5, 0.75]      # h(z) reported here
+  width_check: {N: 20, P: 81, p: 1, F_over_p: 10}
 
 figures:
   fig1: {N: 10, P: 21, p1: 1, p2: 1, F: 10, right_wall: rigid, sampler: hitandrun, sweeps: 2000, burn_in: 2000, seed: 1}
   fig3: {p1: 2, F: 1, right_wall: rigid}
   fig4: {p: 1, F_over_p: [5, 10, 15], profile_F_over_p: 10, layers: [2, 5, 10, 15], right_wall: rigid}
+  fig6: {N: 20, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}

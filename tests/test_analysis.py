@@ -9,19 +9,21 @@ from hexresponse.io import response_dataset
 NS = (10, 20, 40)
 
 
-def synthetic(N, a=1.0, h=lambda z: 0.30 + 0.10 * z, c=lambda z: 0.20 + 0.0 * z, rel_err=1e-3):
-    """A p2 = 0 dataset with G = N^-a g(x, z) inside the triangle (g linear in x, so the
-    collapse's interpolation is exact) and G = h(z) + c(z)/N on both edges."""
+def synthetic(N, a=1.0, h=lambda z: 0.30 + 0.10 * z, c=lambda z: 0.20 + 0.0 * z, d=lambda z: 0.0 * z,
+              interior_d=0.0, edge=None, rel_err=1e-3, converged=1):
+    """A p2 = 0 dataset with G = N^-a g(x, z) (1 + interior_d/N) inside the triangle and
+    G = h(z) + c(z)/N + d(z)/N^2 on both edges (or edge(z, N) if given)."""
     case = Case.build(N, 2.0, 0.0, 1.0)
     pk = case.packing
     x, z = pk.x_reduced, pk.z_reduced
     G = np.full(pk.n_grains, 1e-3)
-    G[pk.interior] = N ** -a * ((1.0 + 0.5 * x) * (1.0 + z))[pk.interior]
+    G[pk.interior] = N ** -a * ((1.0 + 0.5 * x) * (1.0 + z))[pk.interior] * (1 + interior_d / N)
     for side in ("left", "right"):
-        edge = pk.edge_grains(side)
-        G[edge] = h(z[edge]) + c(z[edge]) / N
+        grains = pk.edge_grains(side)
+        zg = z[grains]
+        G[grains] = edge(zg, N) if edge else h(zg) + c(zg) / N + d(zg) / N ** 2
     ds = response_dataset(case, G * case.F, rel_err * G * case.F, np.zeros_like(G), np.zeros_like(G),
-                          {"converged": 1, "rhat_max": 1.0, "ess_min": 1e9})
+                          {"converged": converged, "rhat_max": 1.0, "ess_min": 1e9})
     return ds
 
 
@@ -40,11 +42,13 @@ def test_depth_that_is_not_a_layer_of_every_N_is_skipped():
 
 def test_edge_h_and_c_are_recovered():
     result = collapse([synthetic(N) for N in NS], interior_depths=(0.5,), edge_depths=(0.25, 0.5, 0.75))
-    at = result["edge"]["h_plus_c_over_N"]["at"]
+    at = result["edge"]["at"]
     for z in (0.25, 0.5, 0.75):
         assert at[f"{z:g}"]["h"] == pytest.approx(0.30 + 0.10 * z, abs=1e-9)
         assert at[f"{z:g}"]["c"] == pytest.approx(0.20, abs=1e-7)
-    assert result["edge"]["h_plus_c_over_N"]["chi2_dof"] < 1e-9
+    assert at["0.25"]["N_used"] == [20, 40]            # z = 1/4 is no layer of N = 10
+    assert result["edge"]["preferred"] == "h + c/N"    # the quadratic fits as well, with one parameter more
+    assert result["edge"]["models"]["h + c/N"]["chi2_dof"] < 1e-9
 
 
 def test_an_N_independent_edge_has_power_law_b_zero():
@@ -62,3 +66,45 @@ def test_edge_series_and_interior_read_the_packing_lookups():
     assert np.all(np.abs(x) < 0.25) and len(x) == 4   # layer 5: X0 - 2 .. X0 + 1 (odd row) minus the edges
     mask = collapse_grains(pk, (0.5,), (0.5,))
     assert mask.sum() == len(x) + 1   # the interior of layer 5 and the right edge at layer 5
+
+
+NS4 = (10, 20, 30, 40)
+
+
+def test_edge_quadratic_correction_is_preferred_and_recovered():
+    data = [synthetic(N, c=lambda z: -0.5 + 0 * z, d=lambda z: 4.0 + 0 * z) for N in NS4]
+    result = collapse(data, interior_depths=(0.5,), edge_depths=(0.5,))
+    edge = result["edge"]
+    assert edge["preferred"] == "h + c/N + d/N^2"
+    assert edge["models"]["h + c/N"]["chi2_dof"] > 10
+    assert edge["at"]["0.5"]["h"] == pytest.approx(0.35, abs=1e-9)
+    assert edge["shared_depths"] == pytest.approx([k / 10 for k in range(1, 10)])
+
+
+def test_power_law_edge_is_preferred_and_falls_to_zero():
+    data = [synthetic(N, edge=lambda z, N: (0.5 - 0.3 * z) * N ** -0.3) for N in NS4]
+    result = collapse(data, interior_depths=(0.5,), edge_depths=(0.5,))
+    edge = result["edge"]
+    assert edge["preferred"] == "A N^-b"
+    assert edge["power_law"]["b"] == pytest.approx(0.3, abs=1e-9)
+    assert edge["at"]["0.5"]["h"] == 0.0                # b > 0: no finite edge as N -> infinity
+
+
+def test_interior_correction_recovers_a_and_d():
+    data = [synthetic(N, interior_d=3.0) for N in NS4]
+    interior = collapse(data, interior_depths=(0.5, 0.8), edge_depths=(0.5,))["interior"]
+    plain = next(f for f in interior["models"] if f["model"] == "N^-a g" and f["subset"] == "all N")
+    corrected = next(f for f in interior["models"] if f["model"] == "N^-a g (1 + d/N)" and f["subset"] == "all N")
+    assert abs(plain["a"] - 1.0) > 0.05                 # the correction biases the plain fit
+    assert corrected["a"] == pytest.approx(1.0, abs=1e-6) and corrected["d"] == pytest.approx(3.0, abs=1e-4)
+    assert interior["preferred"] == "N^-a g (1 + d/N)" and interior["a"] == pytest.approx(1.0, abs=1e-6)
+    assert {f["subset"] for f in interior["models"]} == {"all N", "N >= 20"}
+
+
+def test_unconverged_cases_are_left_out_while_three_remain():
+    data = [synthetic(N, converged=int(N != 30)) for N in NS4]
+    result = collapse(data, interior_depths=(0.5,), edge_depths=(0.5,))
+    assert result["N"] == [10, 20, 40] and result["N_excluded_unconverged"] == [30]
+    few = [synthetic(N, converged=int(N == 10)) for N in (10, 20, 40)]
+    result = collapse(few, interior_depths=(0.5,), edge_depths=(0.5,))
+    assert result["N"] == [10, 20, 40] and result["unconverged_inputs"] == [20, 40]

@@ -1,18 +1,24 @@
 """Scaling collapse of the p2 = 0 response (docs/model.md, "Scaling collapse").
 
-- Interior: N G(x, z) should collapse, G ~ N^-a g(x, z) with a = 1. At each shared
-  depth z (a layer of every N), N G is interpolated linearly in x onto the interior
-  grid of the smallest N (|x| <= z/2 - 2/N_min, away from the one-grain-wide peaks);
-  log G = -a log N + log g(x, z) is fitted by weighted least squares with one a and
-  one g per (x, z).
-- Edge (x = +z/2, the right lattice direction): G along the edge is interpolated
-  linearly in z between layers, and fitted both as N^-b h(z) and as h(z) + c(z)/N.
-Each fit reports its chi^2/dof. Depths shared by every N are used exactly; the edge
-is interpolated, and the output says so.
+Every fit uses grains at exact layers: a depth z enters only for the N of which z = i/N is a
+layer, and nothing is interpolated in z.
+- Interior: N G(x, z) should collapse, G ~ N^-a g(x, z) with a = 1. At each depth z shared
+  by the N used, the x of the smallest N's interior grid (|x| <= z/2 - 2/N_min, away from the
+  one-grain-wide peaks) are grains of every N that is a multiple of it; log G is fitted by
+  weighted least squares, with one a and one g per (x, z), without and with a common
+  correction factor (1 + d/N), on all N and on N >= 20.
+- Edge (x = +z/2, the right lattice direction): at each depth, G(N) is fitted as h + c/N,
+  as h + c/N + d/N^2 and as the power law A N^-b (b = 0 is an N-independent edge). The
+  models are compared on the depths that are layers of every N, by chi^2/dof and by
+  AIC = chi^2 + 2 k (k fitted parameters); the preferred model (lowest AIC) gives h(z).
+  One global b over those depths is the direct test of N-independence.
+Unconverged cases are left out while at least three converged N remain; otherwise all are
+used and the result lists them under "unconverged_inputs".
 """
 from __future__ import annotations
 
 import numpy as np
+import scipy.optimize
 import xarray as xr
 
 from .case import Case
@@ -46,6 +52,19 @@ def interior_profile(ds: xr.Dataset, i: int) -> tuple[np.ndarray, np.ndarray, np
     return ds.x.values[i, columns], ds.G.values[i, columns], ds.G_err.values[i, columns]
 
 
+def centre_series(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(z, G, G_err) at the centre line x = 0, layers 1..N: the grain on it (even layers), or the
+    mean of the two beside it (odd layers, X - X0 = -+1/2)."""
+    pk = Case.from_attrs(ds.attrs).packing
+    z, G, err = [], [], []
+    for i in range(1, pk.N + 1):
+        columns = pk.column_of[(pk.layer_of == i) & (np.abs(pk.X - pk.X0) <= 0.5 + 1e-9)]
+        z.append(i / pk.N)
+        G.append(float(np.mean(ds.G.values[i, columns])))
+        err.append(float(np.sqrt(np.sum(ds.G_err.values[i, columns] ** 2))) / len(columns))
+    return np.array(z), np.array(G), np.array(err)
+
+
 def _interp(x_new, x, y, err):
     """Linear interpolation with the error of the interpolated value (independent points)."""
     k = np.clip(np.searchsorted(x, x_new) - 1, 0, len(x) - 2)
@@ -53,99 +72,257 @@ def _interp(x_new, x, y, err):
     return (1 - t) * y[k] + t * y[k + 1], np.hypot((1 - t) * err[k], t * err[k + 1])
 
 
-def collapse(datasets: list[xr.Dataset], interior_depths=(0.5, 0.8), edge_depths=(0.25, 0.5, 0.75)) -> dict:
-    """Fit the interior exponent a and the edge exponent b from p2 = 0 datasets of several N."""
-    by_N = {int(ds.attrs["N"]): ds for ds in datasets}
-    Ns = np.array(sorted(by_N))
-    if len(Ns) < 2:
-        raise ValueError(f"the collapse needs p2 = 0 cases with at least two N, got N = {list(Ns)}")
-    result: dict = {"N": Ns.tolist(), "interior": {}, "edge": {}, "method": __doc__.strip()}
+MIN_CONVERGED_SIZES = 3  # fewer converged N than this: fit them all, and say so
 
-    # interior: one a, one log g per (x, z)
-    rows, ys, sigmas, points, skipped = [], [], [], [], []
+
+def _aic(chi2: float, k: int) -> float:
+    """Akaike's criterion for Gaussian errors of known size: chi^2 + 2 k."""
+    return float(chi2 + 2 * k)
+
+
+# --- interior --------------------------------------------------------------------------
+def _interior_points(by_N: dict, Ns: np.ndarray, depths) -> tuple[list, np.ndarray, np.ndarray, np.ndarray, list]:
+    """The interior collapse data: (points (z, x), N per row, point per row, log G, its error),
+    and the depths that are not a layer of every N."""
+    points, rows_N, rows_p, ys, sigmas, skipped = [], [], [], [], [], []
     n_min = Ns.min()
-    for z in interior_depths:
+    for z in depths:
         layers = {N: layer_at(z, N) for N in Ns}
         if any(i is None for i in layers.values()):
             skipped.append(z)
             continue
         x_ref, _, _ = interior_profile(by_N[n_min], layers[n_min])
-        grid = x_ref[np.abs(x_ref) <= z / 2 - 2.0 / n_min + 1e-9]
-        for xg in grid:
+        for xg in x_ref[np.abs(x_ref) <= z / 2 - 2.0 / n_min + 1e-9]:
             points.append((z, float(xg)))
             for N in Ns:
                 x, G, err = interior_profile(by_N[N], layers[N])
-                g, e = _interp(np.array([xg]), x, G, err)
-                rows.append((N, len(points) - 1))
+                g, e = _interp(np.array([xg]), x, G, err)   # exact where N is a multiple of N_min
+                rows_N.append(N)
+                rows_p.append(len(points) - 1)
                 ys.append(np.log(g[0]))
                 sigmas.append(max(e[0] / g[0], 1e-12))
-    if not points:
-        raise ValueError(f"the interior collapse found no grain inside the triangle at the depths "
-                         f"{list(interior_depths)} shared by every N = {list(Ns)} (depths not shared: {skipped}); "
-                         "choose larger N or other depths")
-    design = np.zeros((len(ys), 1 + len(points)))
-    for r, (N, p) in enumerate(rows):
-        design[r, 0] = -np.log(N)
-        design[r, 1 + p] = 1.0
-    coef, cov, chi2, dof = _wls(design, np.array(ys), np.array(sigmas))
-    result["interior"] = {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof,
-                          "dof": dof, "depths": [z for z in interior_depths if z not in skipped],
-                          "depths_not_shared": skipped, "n_points": len(points)}
+    return points, np.array(rows_N, float), np.array(rows_p, int), np.array(ys), np.array(sigmas), skipped
 
-    # edge: interpolate along z; fit N^-b h(z), and h(z) + c(z)/N
-    z_grid = np.array(sorted(set(edge_depths) | set(np.round(np.linspace(0.1, 0.9, 17), 6))))
-    values = {}
-    for N in Ns:
-        _, z, G, err = edge_series(by_N[N], "right")
-        values[N] = _interp(z_grid, z, G, err)
-    design = np.zeros((len(Ns) * len(z_grid), 1 + len(z_grid)))
-    y = np.zeros(len(design))
-    s = np.zeros(len(design))
-    for a, N in enumerate(Ns):
-        for k in range(len(z_grid)):
-            r = a * len(z_grid) + k
+
+def _interior_fit(rows_N, rows_p, y, sigma, n_points: int, correction: bool) -> dict:
+    """log G = -a log N + log g_p [+ log(1 + d/N)], by weighted least squares (d by profiling)."""
+    def design(d: float | None) -> np.ndarray:
+        cols = 1 + n_points + (d is not None)
+        A = np.zeros((len(y), cols))
+        A[:, 0] = -np.log(rows_N)
+        A[np.arange(len(y)), 1 + rows_p] = 1.0
+        if d is not None:
+            A[:, -1] = 1.0 / (rows_N + d)            # d/dd of log(1 + d/N)
+        return A
+
+    base = design(None)
+    if not correction:
+        coef, cov, chi2, dof = _wls(base, y, sigma)
+        return {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "chi2": chi2, "dof": dof,
+                "chi2_dof": chi2 / dof, "k": base.shape[1], "aic": _aic(chi2, base.shape[1])}
+
+    def chi2_at(d: float) -> float:
+        return _wls(base, y - np.log1p(d / rows_N), sigma)[2]
+
+    # A correction is |d| <~ N: beyond that (1 + d/N) ~ d/N replaces N^-a instead of correcting it,
+    # and chi^2(d) has a second, spurious descent there. Scan the range, then refine the best.
+    n_lo = rows_N.min()
+    lo, hi = -0.9 * n_lo, float(n_lo)
+    grid = np.linspace(lo, hi, 191)
+    k_best = int(np.argmin([chi2_at(d) for d in grid]))
+    bracket = (grid[max(k_best - 1, 0)], grid[min(k_best + 1, len(grid) - 1)])
+    d = float(scipy.optimize.minimize_scalar(chi2_at, bounds=bracket, method="bounded",
+                                             options={"xatol": 1e-10}).x)
+    coef, _, chi2, _ = _wls(base, y - np.log1p(d / rows_N), sigma)
+    A = design(d) / sigma[:, None]                   # Gauss-Newton covariance at the optimum
+    cov = np.linalg.pinv(A.T @ A)
+    k = A.shape[1]
+    dof = max(len(y) - k, 1)
+    return {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "d": d, "d_err": float(np.sqrt(cov[-1, -1])),
+            "chi2": chi2, "dof": dof, "chi2_dof": chi2 / dof, "k": k, "aic": _aic(chi2, k),
+            "at_bound": bool(min(d - lo, hi - d) < 1e-3 * n_lo)}
+
+
+def interior_collapse(by_N: dict, depths, n_min_subset: int = 20) -> dict:
+    """The interior exponent a: plain and with (1 + d/N), on all N and on N >= n_min_subset."""
+    Ns = np.array(sorted(by_N))
+    fits, out = [], {}
+    for label, used in (("all N", Ns), (f"N >= {n_min_subset}", Ns[Ns >= n_min_subset])):
+        if len(used) < 2:
+            continue
+        points, rows_N, rows_p, y, sigma, skipped = _interior_points(by_N, used, depths)
+        if not points:
+            if label == "all N":
+                raise ValueError(f"the interior collapse found no grain inside the triangle at the depths "
+                                 f"{list(depths)} shared by every N = {list(Ns)} (depths not shared: {skipped}); "
+                                 "choose larger N or other depths")
+            continue
+        for correction in (False, True):
+            if correction and len(used) < 3:
+                continue
+            fit = _interior_fit(rows_N, rows_p, y, sigma, len(points), correction)
+            fits.append({"model": "N^-a g (1 + d/N)" if correction else "N^-a g", "N_used": used.tolist(),
+                         "subset": label, **fit})
+        if label == "all N":
+            out = {"depths": [z for z in depths if z not in skipped], "depths_not_shared": skipped,
+                   "n_points": len(points)}
+    on_all = [f for f in fits if f["subset"] == "all N"]
+    preferred = min(on_all, key=lambda f: f["aic"])
+    return {**out, "a": preferred["a"], "a_err": preferred["a_err"], "chi2_dof": preferred["chi2_dof"],
+            "dof": preferred["dof"], "preferred": preferred["model"], "models": fits}
+
+
+# --- edge ------------------------------------------------------------------------------
+EDGE_MODELS = ("h + c/N", "h + c/N + d/N^2", "A N^-b")
+
+
+def _edge_points(by_N: dict, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(N, G, G_err) on the right lattice direction at depth z, for the N of which z is a layer."""
+    Ns, G, err = [], [], []
+    for N in sorted(by_N):
+        i = layer_at(z, N)
+        if i is None:
+            continue
+        _, _, g, e = edge_series(by_N[N], "right")
+        Ns.append(N)
+        G.append(g[i - 1])
+        err.append(e[i - 1])
+    return np.array(Ns, float), np.array(G), np.array(err)
+
+
+def _fit_edge_model(model: str, Ns, G, err) -> dict | None:
+    """One edge model at one depth: parameters, errors, chi^2 (in G), or None if too few N."""
+    if model == "A N^-b":
+        if len(Ns) < 2 or np.any(G <= 0):
+            return None
+        start, *_ = _wls(np.stack([np.ones_like(Ns), -np.log(Ns)], axis=1), np.log(G), err / G)
+
+        def residual(p):
+            return (np.exp(p[0]) * Ns ** -p[1] - G) / err
+
+        fit = scipy.optimize.least_squares(residual, start, method="lm")
+        J = fit.jac
+        cov = np.linalg.pinv(J.T @ J)
+        A = float(np.exp(fit.x[0]))
+        chi2 = float(np.sum(fit.fun ** 2))
+        return {"A": A, "A_err": A * float(np.sqrt(cov[0, 0])), "b": float(fit.x[1]),
+                "b_err": float(np.sqrt(cov[1, 1])), "chi2": chi2, "k": 2}
+    powers = {"h + c/N": (0, 1), "h + c/N + d/N^2": (0, 1, 2)}[model]
+    if len(Ns) < len(powers):
+        return None
+    coef, cov, chi2, _ = _wls(np.stack([Ns ** -p for p in powers], axis=1), G, err)
+    names = ("h", "c", "d")
+    out = {"chi2": float(chi2), "k": len(powers)}
+    for k, name in enumerate(names[:len(powers)]):
+        out[name] = float(coef[k])
+        out[f"{name}_err"] = float(np.sqrt(cov[k, k]))
+    return out
+
+
+def _limit(model: str, fit: dict) -> tuple[float, float]:
+    """h(z) = lim G as N -> infinity under a model, with its error."""
+    if model == "A N^-b":
+        if abs(fit["b"]) < 2 * fit["b_err"]:        # b consistent with 0: the edge stays at A
+            return fit["A"], fit["A_err"]
+        return (0.0, 0.0) if fit["b"] > 0 else (np.inf, np.inf)
+    return fit["h"], fit["h_err"]
+
+
+def edge_collapse(by_N: dict, report_depths) -> dict:
+    """The edge h(z): three models per depth, compared on the depths shared by every N."""
+    Ns = np.array(sorted(by_N))
+    n_min = int(Ns.min())
+    # depths: every layer of the smallest N (shared by all N when they are multiples of it),
+    # and the reported ones, which may be layers of fewer N
+    shared = [round(i / n_min, 9) for i in range(1, n_min)]
+    shared = [z for z in shared if all(layer_at(z, N) is not None for N in Ns)]
+    depths = sorted(set(shared) | {float(z) for z in report_depths})
+    per_depth = []
+    for z in depths:
+        N_used, G, err = _edge_points(by_N, z)
+        fits = {m: f for m in EDGE_MODELS if (f := _fit_edge_model(m, N_used, G, err)) is not None}
+        for f in fits.values():
+            f["dof"] = len(N_used) - f["k"]
+        per_depth.append({"z": z, "N_used": N_used.astype(int).tolist(), "shared": z in shared, "fits": fits})
+    totals = {}
+    for m in EDGE_MODELS:
+        rows = [d["fits"][m] for d in per_depth if d["shared"] and m in d["fits"]]
+        if len(rows) != len(shared) or not rows:
+            continue
+        chi2 = sum(r["chi2"] for r in rows)
+        k = sum(r["k"] for r in rows)
+        dof = sum(r["dof"] for r in rows)
+        totals[m] = {"chi2": chi2, "k": k, "dof": dof, "chi2_dof": chi2 / dof if dof > 0 else float("nan"),
+                     "aic": _aic(chi2, k)}
+    if not totals:
+        raise ValueError(f"the edge fits need p2 = 0 cases with at least two N sharing a layer, got N = {list(Ns)}")
+    preferred = min(totals, key=lambda m: totals[m]["aic"])
+
+    def limit_at(d):
+        model = preferred if preferred in d["fits"] else "h + c/N"
+        if model not in d["fits"]:
+            return model, float("nan"), float("nan")
+        return (model, *_limit(model, d["fits"][model]))
+
+    curve = [(d["z"], *limit_at(d)[1:]) for d in per_depth if d["shared"]]
+    at = {}
+    for d in per_depth:
+        if any(abs(d["z"] - r) < 1e-9 for r in report_depths):
+            model, h, h_err = limit_at(d)
+            lin = d["fits"].get("h + c/N", {})
+            at[f"{d['z']:g}"] = {"h": h, "h_err": h_err, "model": model, "N_used": d["N_used"],
+                                 "c": lin.get("c", float("nan")), "c_err": lin.get("c_err", float("nan"))}
+    # one b over every shared depth: the direct test of an N-independent edge
+    design = np.zeros((len(shared) * len(Ns), 1 + len(shared)))
+    y, sig = np.zeros(len(design)), np.zeros(len(design))
+    for k, z in enumerate(shared):
+        N_used, G, err = _edge_points(by_N, z)
+        for a, N in enumerate(N_used):
+            r = k * len(Ns) + a
             design[r, 0] = -np.log(N)
             design[r, 1 + k] = 1.0
-            y[r] = np.log(values[N][0][k])
-            s[r] = values[N][1][k] / values[N][0][k]
-    coef, cov, chi2, dof = _wls(design, y, s)
+            y[r], sig[r] = np.log(G[a]), err[a] / G[a]
+    coef, cov, chi2, dof = _wls(design, y, sig)
     power = {"b": float(coef[0]), "b_err": float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof, "dof": dof}
-    h, h_err, c, c_err, chi2_lin, dof_lin = [], [], [], [], 0.0, 0
-    for k in range(len(z_grid)):
-        design_k = np.stack([np.ones(len(Ns)), 1.0 / Ns], axis=1)
-        yk = np.array([values[N][0][k] for N in Ns])
-        sk = np.array([values[N][1][k] for N in Ns])
-        ck, covk, chik, dofk = _wls(design_k, yk, sk)
-        h.append(ck[0])
-        h_err.append(np.sqrt(covk[0, 0]))
-        c.append(ck[1])
-        c_err.append(np.sqrt(covk[1, 1]))
-        chi2_lin += chik
-        dof_lin += len(Ns) - 2
-    linear = {"chi2_dof": chi2_lin / max(dof_lin, 1), "dof": dof_lin,
-              "z": z_grid.tolist(), "h": list(map(float, h)), "h_err": list(map(float, h_err)),
-              "c": list(map(float, c)), "c_err": list(map(float, c_err)),
-              "at": {f"{zk:g}": {"h": float(h[k]), "h_err": float(h_err[k]), "c": float(c[k]), "c_err": float(c_err[k])}
-                     for k, zk in enumerate(z_grid) if any(abs(zk - e) < 1e-9 for e in edge_depths)}}
-    result["edge"] = {"power_law": power, "h_plus_c_over_N": linear, "side": "right (x = +z/2)",
-                      "comparison": "linear interpolation in z along the edge"}
-    return result
+    return {"side": "right (x = +z/2)", "shared_depths": shared, "models": totals, "preferred": preferred,
+            "per_depth": per_depth, "at": at, "power_law": power,
+            "curve": {"z": [c[0] for c in curve], "h": [c[1] for c in curve], "h_err": [c[2] for c in curve]},
+            "comparison": "exact layers only; models compared by AIC on the shared depths"}
+
+
+def collapse(datasets: list[xr.Dataset], interior_depths=(0.5, 0.8), edge_depths=(0.25, 0.5, 0.75)) -> dict:
+    """Fit the interior exponent a and the edge h(z) from p2 = 0 datasets of several N."""
+    by_N = {int(ds.attrs["N"]): ds for ds in datasets}
+    if len(by_N) < 2:
+        raise ValueError(f"the collapse needs p2 = 0 cases with at least two N, got N = {sorted(by_N)}")
+    # an unconverged case's error bars are not to be trusted: leave it out while 3 N remain
+    converged = {N: ds for N, ds in by_N.items() if int(ds.attrs.get("converged", 1))}
+    used = converged if len(converged) >= MIN_CONVERGED_SIZES else by_N
+    excluded = sorted(set(by_N) - set(used))
+    return {"N": sorted(used), "N_excluded_unconverged": excluded,
+            "unconverged_inputs": sorted(set(used) - set(converged)),
+            "interior": interior_collapse(used, interior_depths), "edge": edge_collapse(used, edge_depths),
+            "method": __doc__.strip()}
 
 
 def collapse_table(result: dict) -> list[dict]:
-    """Flat rows for the CSV twin of collapse.json."""
+    """Flat rows for the CSV twin of collapse.json: every fitted model, and h at the reported depths."""
     rows = []
-    if result["interior"]:
-        it = result["interior"]
-        rows.append({"quantity": "interior a", "value": it["a"], "error": it["a_err"], "chi2_dof": it["chi2_dof"],
-                     "z": ""})
-    p = result["edge"]["power_law"]
-    rows.append({"quantity": "edge b", "value": p["b"], "error": p["b_err"], "chi2_dof": p["chi2_dof"], "z": ""})
-    lin = result["edge"]["h_plus_c_over_N"]
-    for z, v in lin["at"].items():
-        for name in ("h", "c"):
-            rows.append({"quantity": f"edge {name}(z)", "value": v[name], "error": v[f"{name}_err"],
-                         "chi2_dof": lin["chi2_dof"], "z": z})
+    for f in result["interior"]["models"]:
+        rows.append({"quantity": "interior a", "model": f["model"], "N_used": " ".join(map(str, f["N_used"])),
+                     "z": "", "value": f["a"], "error": f["a_err"], "chi2_dof": f["chi2_dof"], "aic": f["aic"],
+                     "preferred": f["model"] == result["interior"]["preferred"] and f["subset"] == "all N"})
+    edge = result["edge"]
+    for m, t in edge["models"].items():
+        rows.append({"quantity": "edge model", "model": m, "N_used": " ".join(map(str, result["N"])), "z": "",
+                     "value": t["chi2"], "error": "", "chi2_dof": t["chi2_dof"], "aic": t["aic"],
+                     "preferred": m == edge["preferred"]})
+    p = edge["power_law"]
+    rows.append({"quantity": "edge b (one b, shared depths)", "model": "A(z) N^-b", "N_used": "", "z": "",
+                 "value": p["b"], "error": p["b_err"], "chi2_dof": p["chi2_dof"], "aic": "", "preferred": ""})
+    for z, v in edge["at"].items():
+        rows.append({"quantity": "edge h(z)", "model": v["model"], "N_used": " ".join(map(str, v["N_used"])), "z": z,
+                     "value": v["h"], "error": v["h_err"], "chi2_dof": "", "aic": "", "preferred": ""})
     return rows
 
 

@@ -78,9 +78,19 @@ properties:
     properties:
       interior_depths: {type: array, items: {$ref: "#/$defs/depth"}, minItems: 1, description: depths of the interior collapse (layers of every N)}
       edge_depths: {type: array, items: {$ref: "#/$defs/depth"}, minItems: 1, description: depths where h(z) is reported}
+      width_check:
+        type: object
+        description: "optional: the P-independence check, a pressure case of width P (p1 = p2 = p) against the same N at P = 2N + 1"
+        required: [N, P, p, F_over_p]
+        properties:
+          N: {type: integer, minimum: 1}
+          P: {type: integer, minimum: 3}
+          p: {type: number, exclusiveMinimum: 0}
+          F_over_p: {type: number, exclusiveMinimum: 0}
+        additionalProperties: false
   figures:
     type: object
-    required: [fig1, fig3, fig4]
+    required: [fig1, fig3, fig4, fig6]
     additionalProperties: false
     properties:
       fig1:
@@ -118,4 +128,20 @@ properties:
           profile_F_over_p: {type: number, exclusiveMinimum: 0, description: the ratio of Fig 4a}
           layers: {type: array, items: {type: integer, minimum: 1}, minItems: 1, description: the depths i of Fig 4a}
           right_wall: {type: string, enum: [rigid, piston]}
+        additionalProperties: false
+      fig6:
+        type: object
+        description: the boundary-condition comparison, rigid against piston right wall at one N; each regime needs a case with each wall
+        required: [N, p1, F_over_p1, pressure]
+        properties:
+          N: {type: integer, minimum: 1}
+          p1: {type: number, exclusiveMinimum: 0, description: side pressure of the p2 = 0 cases}
+          F_over_p1: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, description: "the p2 = 0 ratios (below and above sqrt3/2)"}
+          pressure:
+            type: object
+            required: [p, F_over_p]
+            properties:
+              p: {type: number, exclusiveMinimum: 0}
+              F_over_p: {type: number, exclusiveMinimum: 0}
+            additionalProperties: false
         additionalProperties: false

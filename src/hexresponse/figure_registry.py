@@ -40,5 +40,7 @@ REGISTRY = (
     FigureEntry("fig4a_profiles", responses="fig4a",
                 params=lambda config: {"layers": config["figures"]["fig4"]["layers"]}),
     FigureEntry("fig4b_lattice_direction", responses="fig4b"),
+    FigureEntry("fig5_thermodynamic_limit", responses="fig3", collapse=True),
+    FigureEntry("fig6_boundary_conditions", responses="fig6"),
 )
 FIGURES = {entry.name: entry for entry in REGISTRY}

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .analysis import edge_series, interior_profile  # noqa: E402
+from .analysis import centre_series, edge_series, interior_profile  # noqa: E402
 from .case import Case  # noqa: E402
 from .geometry import SQRT3, Packing, layer_at  # noqa: E402
 from .io import atomic_file  # noqa: E402
@@ -149,15 +149,48 @@ def fig3b_edge_collapse(responses: list[xr.Dataset], collapse: dict, stem) -> No
         _, z, G, err = edge_series(ds, "right")
         style, label = _style(ds, f"N = {int(ds.attrs['N'])}", color)
         ax.errorbar(z, G, yerr=err, label=label, **style)
-    lin = collapse["edge"]["h_plus_c_over_N"]
-    z, h, h_err = map(np.array, (lin["z"], lin["h"], lin["h_err"]))
+    edge = collapse["edge"]
+    z, h, h_err = map(np.array, (edge["curve"]["z"], edge["curve"]["h"], edge["curve"]["h_err"]))
     ax.fill_between(z, h - h_err, h + h_err, color="C3", alpha=0.25, lw=0)
-    ax.plot(z, h, color="C3", lw=1.5, label=r"h(z), N → ∞ (fit h + c/N)")
-    b = collapse["edge"]["power_law"]
+    ax.plot(z, h, color="C3", lw=1.5, label=f"h(z), N → ∞ (fit {edge['preferred']})")
+    b = edge["power_law"]
     ax.set_title(f"Fig. 3(b): edge, $p_2 = 0$; fit $N^{{-b}}$: b = {b['b']:.3f} ± {b['b_err']:.3f}", fontsize=8)
     ax.set_xlabel("z = i/N")
     ax.set_ylabel("G(x = z/2, z)")
     ax.legend(fontsize=7)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+# --- Fig 5 -----------------------------------------------------------------------------
+def fig5_thermodynamic_limit(responses: list[xr.Dataset], collapse: dict, stem) -> None:
+    """(a) The edge h(z) = lim G on the lattice direction, with its band, over the edge data of
+    every N and the centre line's G (dashed); (b) the centre line's N G against z."""
+    responses = sorted(responses, key=lambda d: int(d.attrs["N"]))
+    used = set(collapse["N"])
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.6, 3.5))
+    for ds, color in zip(responses, _colours(len(responses))):
+        N = int(ds.attrs["N"])
+        style, label = _style(ds, f"N = {N}" + ("" if N in used else ", not fitted"), color)
+        _, z, G, err = edge_series(ds, "right")
+        ax.errorbar(z, G, yerr=err, label=label, **style)
+        zc, Gc, errc = centre_series(ds)
+        ax.plot(zc, Gc, color=color, ls="--", lw=0.8)
+        bx.errorbar(zc, N * Gc, yerr=N * errc, label=label, **style)
+    edge = collapse["edge"]
+    z, h, h_err = map(np.array, (edge["curve"]["z"], edge["curve"]["h"], edge["curve"]["h_err"]))
+    ax.fill_between(z, h - h_err, h + h_err, color="C3", alpha=0.3, lw=0)
+    ax.plot(z, h, color="C3", lw=1.5, marker="s", ms=3, label=f"h(z), N → ∞ ({edge['preferred']})")
+    ax.set_xlabel("z = i/N")
+    ax.set_ylabel("G: edge x = z/2 (solid), centre x = 0 (dashed)")
+    ax.set_yscale("log")
+    ax.legend(fontsize=6)
+    it = collapse["interior"]
+    ax.set_title(f"(a) edge limit; interior a = {it['a']:.3f} ± {it['a_err']:.3f} ({it['preferred']})", fontsize=8)
+    bx.set_xlabel("z = i/N")
+    bx.set_ylabel("N G(x = 0, z)")
+    bx.set_title("(b) the centre line collapses as 1/N", fontsize=8)
+    fig.suptitle(r"Fig. 5: the thermodynamic limit, $p_2 = 0$")
     fig.tight_layout()
     save(fig, stem)
 
@@ -206,6 +239,51 @@ def fig4b_lattice_direction(responses: list[xr.Dataset], stem) -> None:
     ax.axhline(0, color="0.5", lw=0.6)  # linear axis: a negative G must stay visible
     ax.set_title("Fig. 4(b): $p_1 = p_2 = p$")
     ax.legend(fontsize=6, ncol=2)
+    fig.tight_layout()
+    save(fig, stem)
+
+
+# --- Fig 6 -----------------------------------------------------------------------------
+def _regime(ds: xr.Dataset) -> str:
+    F, p1, p2 = (float(ds.attrs[k]) for k in ("F", "p1", "p2"))
+    return f"$p_2$ = 0, F/$p_1$ = {F / p1:g}" if p2 == 0 else f"$p_1 = p_2$, F/p = {F / p1:g}"
+
+
+def fig6_boundary_conditions(responses: list[xr.Dataset], stem) -> None:
+    """Rigid against piston right wall, one column per regime: (top) G across the layer at
+    z = 1/2; (bottom) G along the left and right lattice directions against depth."""
+    regimes = {}
+    for ds in responses:
+        regimes.setdefault(_regime(ds), {})[ds.attrs["right_wall"]] = ds
+    order = sorted(regimes, key=lambda r: (r.startswith("$p_1"), r))
+    fig, axes = plt.subplots(2, len(order), figsize=(3.4 * len(order), 5.6), squeeze=False)
+    walls = {"rigid": "C0", "piston": "C3"}
+    for col, regime in enumerate(order):
+        top, bottom = axes[0][col], axes[1][col]
+        for wall, ds in sorted(regimes[regime].items()):
+            color = walls[wall]
+            N = int(ds.attrs["N"])
+            i = N // 2
+            X = ds.X.values[i] - float(ds.attrs["X0"])
+            ok = np.isfinite(X) & (np.abs(X) <= i / 2 + 3)
+            style, label = _style(ds, wall, color)
+            top.errorbar(X[ok], ds.G.values[i][ok], yerr=ds.G_err.values[i][ok], label=label, **style)
+            for side, ls in (("left", "-"), ("right", "--")):
+                layers, _, G, err = edge_series(ds, side)
+                style, label = _style(ds, f"{wall}, {side} direction", color)
+                style["ls"] = ls if style["ls"] == "-" else ":"
+                bottom.errorbar(layers, G, yerr=err, label=label, **style)
+            top.set_title(f"{regime}, N = {N}", fontsize=8)
+        for X in (-i / 2, i / 2):
+            top.axvline(X, color="0.5", lw=0.6, ls=":")
+        top.set_xlabel(f"X − X$_0$ at i = {i} (z = 1/2)")
+        bottom.set_xlabel("i")
+        bottom.set_yscale("log")
+        top.legend(fontsize=6)
+        bottom.legend(fontsize=6)
+    axes[0][0].set_ylabel("G(i, j)")
+    axes[1][0].set_ylabel("G on the lattice directions")
+    fig.suptitle("Fig. 6: boundary conditions, rigid against piston right wall")
     fig.tight_layout()
     save(fig, stem)
 

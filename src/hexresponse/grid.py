@@ -261,4 +261,40 @@ def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
     if not fig4b:
         raise ConfigError(f"figure fig4b needs cases with p1 = p2 = {f4['p']} and F/p in {f4['F_over_p']}; "
                           "the config has none")
-    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b}
+    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b, "fig6": _fig6_group(runs, figures["fig6"])}
+
+
+def _fig6_group(runs: list[Run], f6: dict) -> list[str]:
+    """Fig 6: for each p2 = 0 ratio F/p1 and for the pressure case, one case per right wall."""
+    wanted = [(f6["p1"], 0.0, f6["p1"] * r) for r in f6["F_over_p1"]]
+    p = f6["pressure"]["p"]
+    wanted.append((p, p, p * f6["pressure"]["F_over_p"]))
+    names, missing = [], []
+    for p1, p2, F in wanted:
+        for wall in ("rigid", "piston"):
+            match = [r.name for r in runs if r.case.N == f6["N"] and r.case.P == 2 * f6["N"] + 1
+                     and r.case.right_wall == wall and _close(r.case.p1, p1) and _close(r.case.p2, p2)
+                     and _close(r.case.F, F)]
+            if match:
+                names.append(match[0])
+            else:
+                missing.append(f"{{N: {f6['N']}, p1: {p1:g}, p2: {p2:g}, F: {F:g}, right_wall: {wall}}}")
+    if missing:
+        raise ConfigError("figure fig6 compares both right walls; the config lacks the case(s) " + ", ".join(missing))
+    return names
+
+
+def width_check_cases(runs: list[Run], width: dict | None) -> list[str]:
+    """The P-independence check: [the wide case, the same case at P = 2N + 1], or [] if not configured."""
+    if not width:
+        return []
+    p, N = width["p"], width["N"]
+    found = []
+    for P in (width["P"], 2 * N + 1):
+        match = [r.name for r in runs if r.case.N == N and r.case.P == P and r.case.right_wall == "rigid"
+                 and _close(r.case.p1, p) and _close(r.case.p2, p) and _close(r.case.F, p * width["F_over_p"])]
+        if not match:
+            raise ConfigError(f"analysis.width_check needs the case {{N: {N}, P: {P}, p1: {p:g}, p2: {p:g}, "
+                              f"F: {p * width['F_over_p']:g}}}; the config lacks it")
+        found.append(match[0])
+    return found
