@@ -21,6 +21,7 @@ rule all:
     input:
         figure_files(),
         rules.collapse.output,
+        rules.findings.output,
         rules.convergence_table.output,
         # every chain is a target too, so a deleted chain is resampled (and only it)
         [f for packing in CHAIN_RUNS for f in chain_files(packing) + extension_files(packing)],

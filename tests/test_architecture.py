@@ -6,7 +6,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "hexresponse"
 LAYERS = ["geometry", "forces", "case", "qcoords", "feasibility", "cost", "exact", "statistics", "layout", "io",
-          "samplers", "response", "analysis", "figures", "figure_registry", "grid", "jobs", "checks", "cli"]
+          "samplers", "response", "analysis", "claims", "figures", "figure_registry", "grid", "jobs", "checks", "cli"]
 SAMPLER_LAYERS = ["base", "directions", "metropolis", "hitandrun", "setups", "chains"]
 
 

@@ -7,7 +7,15 @@ from pathlib import Path
 import pytest
 import yaml
 
-from hexresponse.grid import ChainSpec, ConfigError, Run, baselines, figure_groups, runs_from_config
+from hexresponse.grid import (
+    ChainSpec,
+    ConfigError,
+    Run,
+    baselines,
+    figure_groups,
+    runs_from_config,
+    width_check_cases,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 CI = yaml.safe_load((ROOT / "config" / "ci.yaml").read_text())
@@ -69,15 +77,33 @@ def test_job_parameters_round_trip_through_plain_dicts(config):
 
 def test_paper_grid_and_shared_baselines():
     runs = runs_from_config(PAPER, feasibility=False)
-    assert {(r.case.N, r.case.F) for r in runs if r.case.p2 == 0} == {(N, 1.0) for N in (10, 20, 30, 40)}
-    pressure = {(r.case.N, r.case.F) for r in runs if r.case.p2 > 0}
+    paper = [r for r in runs if r.case.right_wall == "rigid" and r.case.P == 2 * r.case.N + 1]
+    assert {(r.case.N, r.case.F) for r in paper if r.case.p2 == 0} == {(N, 1.0) for N in (10, 20, 30, 40)} | {(20, 6.0)}
+    pressure = {(r.case.N, r.case.F) for r in paper if r.case.p2 > 0}
     assert pressure == {(N, F) for N in (20, 30, 40) for F in (5.0, 10.0, 15.0)}
     base = baselines(runs)
-    assert sorted(b.case.N for b in base.values()) == [20, 30, 40]   # one baseline per packing, shared by F
+    # one baseline per packing, shared by F: the paper's three, the piston's and the wide one
+    assert sorted(b.case.name for b in base.values()) == [
+        "N20_P41_p1-1_p2-1_F0_piston", "N20_P41_p1-1_p2-1_F0_rigid", "N20_P81_p1-1_p2-1_F0_rigid",
+        "N30_P61_p1-1_p2-1_F0_rigid", "N40_P81_p1-1_p2-1_F0_rigid"]
     assert all(b.case.F == 0 for b in base.values())
     groups = figure_groups(runs, PAPER["figures"])
     assert len(groups["fig3"]) == 4 and len(groups["fig4a"]) == 3 and len(groups["fig4b"]) == 9
-    assert {r.sampler for r in runs if r.case.p2 == 0} == {"metropolis"}
+    assert len(groups["fig6"]) == 6 and len(set(groups["fig6"])) == 6
+    assert width_check_cases(runs, PAPER["analysis"]["width_check"]) == ["N20_P81_p1-1_p2-1_F10_rigid",
+                                                                         "N20_P41_p1-1_p2-1_F10_rigid"]
+    assert {r.sampler for r in paper if r.case.p2 == 0 and r.case.F / r.case.p1 <= 0.5} == {"metropolis"}
+
+
+def test_fig6_and_the_width_check_name_a_missing_case():
+    c = copy.deepcopy(PAPER)
+    c["cases"] = [x for x in c["cases"] if not (x.get("right_wall") == "piston" and x["p2"] > 0)]
+    with pytest.raises(ConfigError, match="fig6 compares both right walls.*F: 10, right_wall: piston"):
+        figure_groups(runs_from_config(c, feasibility=False), c["figures"])
+    c = copy.deepcopy(PAPER)
+    c["cases"] = [x for x in c["cases"] if x.get("P") != 81]
+    with pytest.raises(ConfigError, match="width_check needs the case {N: 20, P: 81"):
+        width_check_cases(runs_from_config(c, feasibility=False), c["analysis"]["width_check"])
 
 
 def test_missing_figure_cases_give_a_clear_message():
@@ -99,7 +125,9 @@ def test_snakemake_stops_on_an_infeasible_case_with_one_message(tmp_path):
     out = snakemake_dry_run(with_case({"N": 2, "P": 3, "p1": 0.1, "p2": 0, "F": 10}), tmp_path)
     assert out.returncode != 0
     text = out.stdout + out.stderr
-    assert "config error: config case #6: case N=2, P=3, p1=0.1, p2=0, F=10, right_wall=rigid is infeasible" in text
+    last = len(CI["cases"]) + 1   # the appended case, counted from 1
+    case = "case N=2, P=3, p1=0.1, p2=0, F=10, right_wall=rigid"
+    assert f"config error: config case #{last}: {case} is infeasible" in text
     assert "Traceback" not in text
 
 
@@ -126,7 +154,8 @@ def test_presets_set_the_targets_and_baselines_budget_for_the_smallest_F():
     assert p2_zero["target_rel_err"] == 0.03 and p2_zero["shares"] == 1
     pressure = [r for r in runs if r.case.p2 > 0][0].params()
     assert pressure["target_rel_err"] is None and pressure["shares"] == 2
-    assert {b.F_ref for b in baselines(runs).values()} == {5.0}
+    F_ref = {b.case.name: b.F_ref for b in baselines(runs).values()}
+    assert F_ref["N20_P41_p1-1_p2-1_F0_rigid"] == 5.0 and F_ref["N20_P41_p1-1_p2-1_F0_piston"] == 10.0
 
 
 def test_the_schema_names_exactly_the_samplers_that_exist():
@@ -151,17 +180,19 @@ def test_an_oversized_case_is_refused_by_name_before_anything_is_built():
     with pytest.raises(ConfigError) as err:
         runs_from_config(_config_with({"N": 2000, "p1": 1, "p2": 1, "F": 10}))
     message = str(err.value)
-    for token in ("config case #14", "N=2000", "too large", "estimated peak memory", "limit", "MB"):
+    last = len(PAPER["cases"]) + 1
+    for token in (f"config case #{last}", "N=2000", "too large", "estimated peak memory", "limit", "MB"):
         assert token in message
 
 
 def test_a_configured_limit_refuses_a_case_that_fits_the_machine():
     from hexresponse.grid import ConfigError, runs_from_config
     config = _config_with({"N": 80, "p1": 1, "p2": 1, "F": 10}, limits={"memory_mb": 1500, "cpu_hours": None})
-    with pytest.raises(ConfigError, match=r"case #14 .*N=80.*above the limit of 1,500 MB \(limits.memory_mb\)"):
+    last = len(PAPER["cases"]) + 1
+    with pytest.raises(ConfigError, match=rf"case #{last} .*N=80.*above the limit of 1,500 MB \(limits.memory_mb\)"):
         runs_from_config(config, feasibility=False)
     config["limits"] = {"cpu_hours": 5.0}
-    with pytest.raises(ConfigError, match=r"case #14 .*N=80.*CPU hours, above limits.cpu_hours = 5"):
+    with pytest.raises(ConfigError, match=rf"case #{last} .*N=80.*CPU hours, above limits.cpu_hours = 5"):
         runs_from_config(config, feasibility=False)
 
 

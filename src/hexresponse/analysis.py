@@ -52,6 +52,9 @@ def interior_profile(ds: xr.Dataset, i: int) -> tuple[np.ndarray, np.ndarray, np
     return ds.x.values[i, columns], ds.G.values[i, columns], ds.G_err.values[i, columns]
 
 
+CENTRE_FROM_LAYER = 4  # above it the centre line is within two grains of a lattice direction
+
+
 def centre_series(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(z, G, G_err) at the centre line x = 0, layers 1..N: the grain on it (even layers), or the
     mean of the two beside it (odd layers, X - X0 = -+1/2)."""

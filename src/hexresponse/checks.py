@@ -66,6 +66,15 @@ def check_outputs(config: dict) -> list[str]:
         pd.read_csv(layout.collapse("csv"))
     except (OSError, KeyError, ValueError) as err:
         problems.append(f"{collapse_path}: {err}")
+    findings_path = Path(layout.findings("json"))
+    try:
+        rows = json.loads(findings_path.read_text())
+        if not rows or any(not r.get("verdict") for r in rows):
+            problems.append(f"{findings_path}: no rows, or a row without a verdict")
+        if not Path(layout.findings("md")).read_text().count("\n| ") >= len(rows) + 1:
+            problems.append(f"{layout.findings('md')}: not one table row per claim")
+    except (OSError, ValueError) as err:
+        problems.append(f"{findings_path}: {err}")
     table_path = Path(layout.convergence())
     if not table_path.exists() or len(pd.read_csv(table_path)) != len(runs):
         problems.append(f"{table_path}: missing or not one row per case")

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .analysis import centre_series, edge_series, interior_profile  # noqa: E402
+from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series, interior_profile  # noqa: E402
 from .case import Case  # noqa: E402
 from .geometry import SQRT3, Packing, layer_at  # noqa: E402
 from .io import atomic_file  # noqa: E402
@@ -174,7 +174,7 @@ def fig5_thermodynamic_limit(responses: list[xr.Dataset], collapse: dict, stem) 
         style, label = _style(ds, f"N = {N}" + ("" if N in used else ", not fitted"), color)
         _, z, G, err = edge_series(ds, "right")
         ax.errorbar(z, G, yerr=err, label=label, **style)
-        zc, Gc, errc = centre_series(ds)
+        zc, Gc, errc = (a[CENTRE_FROM_LAYER - 1:] for a in centre_series(ds))
         ax.plot(zc, Gc, color=color, ls="--", lw=0.8)
         bx.errorbar(zc, N * Gc, yerr=N * errc, label=label, **style)
     edge = collapse["edge"]
@@ -189,7 +189,7 @@ def fig5_thermodynamic_limit(responses: list[xr.Dataset], collapse: dict, stem) 
     ax.set_title(f"(a) edge limit; interior a = {it['a']:.3f} ± {it['a_err']:.3f} ({it['preferred']})", fontsize=8)
     bx.set_xlabel("z = i/N")
     bx.set_ylabel("N G(x = 0, z)")
-    bx.set_title("(b) the centre line collapses as 1/N", fontsize=8)
+    bx.set_title(f"(b) the centre line collapses as 1/N (layers >= {CENTRE_FROM_LAYER})", fontsize=8)
     fig.suptitle(r"Fig. 5: the thermodynamic limit, $p_2 = 0$")
     fig.tight_layout()
     save(fig, stem)

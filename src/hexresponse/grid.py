@@ -244,14 +244,16 @@ def _close(a: float, b: float) -> bool:
 
 def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
     """Which cases each group of figures needs, by name; ConfigError if the config lacks them.
-    fig3: the p2 = 0 cases of Fig 3 and the collapse; fig4a and fig4b: the pressure cases."""
+    fig3: the p2 = 0 cases of Fig 3 and the collapse; fig4a and fig4b: the pressure cases;
+    fig6: both right walls. All at P = 2N + 1."""
     f3, f4 = figures["fig3"], figures["fig4"]
-    fig3 = [r.name for r in runs if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
+    standard = [r for r in runs if r.case.P == 2 * r.case.N + 1]   # other widths are for the width check
+    fig3 = [r.name for r in standard if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
             and r.case.right_wall == f3.get("right_wall", "rigid")]
     if len({r.case.N for r in runs if r.name in fig3}) < 2:
         raise ConfigError(f"figure fig3 and the collapse need p2 = 0 cases with p1 = {f3['p1']}, F = {f3['F']} "
                           f"for at least two N; the config has {len(fig3)} such case(s)")
-    pressure = [r for r in runs if r.case.p2 > 0 and _close(r.case.p1, f4["p"]) and _close(r.case.p2, f4["p"])
+    pressure = [r for r in standard if r.case.p2 > 0 and _close(r.case.p1, f4["p"]) and _close(r.case.p2, f4["p"])
                 and r.case.right_wall == f4.get("right_wall", "rigid")]
     fig4b = [r.name for r in pressure if any(_close(r.case.F / f4["p"], k) for k in f4["F_over_p"])]
     fig4a = [r.name for r in pressure if _close(r.case.F / f4["p"], f4["profile_F_over_p"])]

@@ -1,4 +1,4 @@
-# The scaling collapse of the p2 = 0 cases (Fig 3's group).
+# The scaling collapse of the p2 = 0 cases (Fig 3's group), then the claims.
 
 
 rule collapse:
@@ -10,9 +10,33 @@ rule collapse:
     params:
         interior_depths=config["analysis"]["interior_depths"],
         edge_depths=config["analysis"]["edge_depths"],
+        code=code_of("analysis"),
     log:
         LAYOUT.log("analysis", "collapse"),
     benchmark:
         LAYOUT.benchmark("analysis", "collapse")
     script:
         "../scripts/collapse.py"
+
+
+# The paper's claims, one row each with its number, error, case and verdict (hexresponse.claims).
+rule findings:
+    input:
+        fig3=group_responses("fig3"),
+        fig4=group_responses("fig4b"),
+        fig6=group_responses("fig6"),
+        width=group_responses("width"),
+        collapse=rules.collapse.output.json,
+    output:
+        md=LAYOUT.findings("md"),
+        json=LAYOUT.findings("json"),
+    params:
+        profile_F_over_p=config["figures"]["fig4"]["profile_F_over_p"],
+        results_dir=LAYOUT.root,
+        code=code_of("analysis", "claims"),
+    log:
+        LAYOUT.log("analysis", "findings"),
+    benchmark:
+        LAYOUT.benchmark("analysis", "findings")
+    script:
+        "../scripts/findings.py"

@@ -1,15 +1,17 @@
 # The grid, the result layout and the helpers every rule file uses.
 # A bad config stops here, before any job, with one message naming the case.
 import sys
+from pathlib import Path
 
 from hexresponse.figure_registry import FORMATS, REGISTRY
-from hexresponse.grid import ConfigError, all_chain_runs, figure_groups, runs_from_config
+from hexresponse.grid import ConfigError, all_chain_runs, figure_groups, runs_from_config, width_check_cases
 from hexresponse.layout import Layout
 
 try:
     RUNS = {r.name: r for r in runs_from_config(config)}
     CHAIN_RUNS = all_chain_runs(list(RUNS.values()))
     GROUPS = figure_groups(list(RUNS.values()), config["figures"])
+    GROUPS["width"] = width_check_cases(list(RUNS.values()), config["analysis"].get("width_check"))
 except ConfigError as err:
     sys.exit(f"config error: {err}")
 
@@ -38,6 +40,18 @@ def baseline(case):
     """The packing of the unloaded chains a case's G subtracts (None where p2 = 0: W0 is exactly 0)."""
     run = RUNS[case]
     return run.case.unloaded().name if run.case.p2 > 0 else None
+
+
+def code_of(*modules):
+    """A digest of hexresponse modules' source: a param of the cheap analysis and figure rules,
+    so that changing the code that draws or fits reruns them (sampling rules do not take it)."""
+    import hashlib
+    import importlib
+
+    digest = hashlib.sha256()
+    for name in modules:
+        digest.update(Path(importlib.import_module(f"hexresponse.{name}").__file__).read_bytes())
+    return digest.hexdigest()[:16]
 
 
 def group_responses(group):

@@ -31,6 +31,7 @@ for entry in REGISTRY:
         params:
             name=entry.name,
             settings=entry.params(config),
+            code=code_of("figures", "analysis"),
         log:
             LAYOUT.log("figures", entry.name),
         benchmark:

@@ -1,0 +1,340 @@
+"""The paper's claims, each as a measured number with its error and a verdict.
+
+Every row is computed from response datasets and the collapse result, so the findings page
+(results/analysis/findings.md, copied to docs/findings.md) is regenerated with the data. A
+verdict is one of:
+- "holds": the number says what the paper says, at these sizes, beyond 3 standard errors
+  where a difference is claimed and within them where an equality is claimed;
+- "holds asymptotically": it holds for the N -> infinity limit of the fits, not at each N;
+- "contradicted at these sizes": the data say otherwise;
+- "not run": the config lacks the cases, or "unconverged inputs": the case's chains failed
+  their diagnostics, so its error bars (and the verdict) are not to be trusted.
+
+The physics of each measure is in its function's docstring. "Contrast" is the excess of a
+lattice-direction grain over the next grain inward on its row: a one-grain-wide peak has a
+large contrast, and an inner neighbour no higher than the grain beyond it.
+"""
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import scipy.stats
+import xarray as xr
+
+from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series
+from .case import Case
+
+SIGMAS = 3.0          # a claimed difference must exceed this many standard errors
+P_VALUE_MIN = 1e-3    # a claimed equality (chi^2 test) must not be rejected at this level
+
+
+@dataclass
+class Finding:
+    claim: str
+    measure: str
+    value: str
+    case: str
+    verdict: str
+    note: str = ""
+
+
+def _converged(*datasets: xr.Dataset) -> bool:
+    return all(int(ds.attrs.get("converged", 1)) for ds in datasets)
+
+
+def _name(ds: xr.Dataset) -> str:
+    return Case.from_attrs(ds.attrs).name
+
+
+def _verdict(ok: bool, *datasets: xr.Dataset, asymptotic: bool = False) -> str:
+    verdict = ("holds asymptotically" if asymptotic else "holds") if ok else "contradicted at these sizes"
+    return verdict if _converged(*datasets) else f"{verdict} (unconverged inputs)"
+
+
+def _pm(value: float, err: float, digits: int = 4) -> str:
+    return f"{value:.{digits}f} ± {err:.{digits}f}"
+
+
+def row_profile(ds: xr.Dataset, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X - X0, G, G_err) of every grain of layer i."""
+    pk = Case.from_attrs(ds.attrs).packing
+    columns = pk.column_of[pk.layer_of == i]
+    return pk.X[pk.layer_of == i] - pk.X0, ds.G.values[i, columns], ds.G_err.values[i, columns]
+
+
+def contrast(ds: xr.Dataset, i: int, side: str) -> tuple[float, float, float, float]:
+    """(edge - first inner, its error, first inner - second inner, its error) on layer i."""
+    X, G, err = row_profile(ds, i)
+    sign = -1 if side == "left" else 1
+    at = {round(float(x) * 2): k for k, x in enumerate(X)}
+    edge, inner1, inner2 = (at.get(sign * (i - 2 * s)) for s in range(3))
+    if None in (edge, inner1, inner2):
+        return np.nan, np.nan, np.nan, np.nan
+    return (G[edge] - G[inner1], float(np.hypot(err[edge], err[inner1])),
+            G[inner1] - G[inner2], float(np.hypot(err[inner1], err[inner2])))
+
+
+def chi2_agreement(datasets: list[xr.Dataset], max_layer: int, halo: int = 2) -> tuple[float, int, float]:
+    """chi^2 of the hypothesis that G(i, X - X0) is the same in every dataset, over layers
+    1..max_layer and |X - X0| <= i/2 + halo: (chi^2, dof, p-value)."""
+    chi2, dof = 0.0, 0
+    for i in range(1, max_layer + 1):
+        rows = [row_profile(ds, i) for ds in datasets]
+        keys = set.intersection(*({round(float(x) * 2) for x in X if abs(x) <= i / 2 + halo} for X, _, _ in rows))
+        for key in keys:
+            values = np.array([G[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, G, _ in rows])
+            errors = np.array([e[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, _, e in rows])
+            if np.any(errors <= 0):
+                continue
+            w = 1 / errors ** 2
+            mean = np.sum(w * values) / np.sum(w)
+            chi2 += float(np.sum(w * (values - mean) ** 2))
+            dof += len(values) - 1
+    return chi2, dof, float(scipy.stats.chi2.sf(chi2, dof)) if dof else float("nan")
+
+
+# --- p2 = 0 (Fig 3 and the collapse) ---------------------------------------------------------
+SHOULDER_MAX = 0.1  # one grain wide: the next grain's own step is under a tenth of the peak's
+
+
+def double_peak(ds: xr.Dataset) -> Finding:
+    """The two lattice directions carry one-grain-wide peaks: at z = 1/4 and 1/2, each edge
+    grain exceeds its inner neighbour (contrast > 3σ), and the step from that neighbour to the
+    next grain (the shoulder) is under SHOULDER_MAX of the contrast."""
+    N = int(ds.attrs["N"])
+    values, ok = [], True
+    for i in sorted({max(N // 4, 2), N // 2}):
+        for side in ("left", "right"):
+            c, c_err, shoulder, _ = contrast(ds, i, side)
+            ok &= c > SIGMAS * c_err and shoulder < SHOULDER_MAX * c
+            values.append(f"i={i} {side}: {_pm(c, c_err)}" + (f" (shoulder {shoulder / c:.3f})" if c > 0 else ""))
+    return Finding("double peak on the lattice directions, one grain wide",
+                   "contrast G(edge) - G(first inner grain), at z = 1/4 and 1/2", "; ".join(values), _name(ds),
+                   _verdict(ok, ds), f"shoulder: the first inner grain's step over the second, over the contrast; "
+                   f"one grain wide if < {SHOULDER_MAX:g}")
+
+
+def central_peak_with_depth(ds: xr.Dataset) -> Finding:
+    """Deeper down the centre rises above the interior: G(x = 0) - G(x = -+z/4) grows with z."""
+    N = int(ds.attrs["N"])
+    z_c, G_c, e_c = centre_series(ds)
+    out = []
+    for i in (N // 4, N // 2, (3 * N) // 4):
+        X, G, err = row_profile(ds, i)
+        quarter = np.flatnonzero(np.abs(np.abs(X) - i / 4) <= 0.5 + 1e-9)
+        ref, ref_err = float(G[quarter].mean()), float(np.sqrt(np.sum(err[quarter] ** 2))) / len(quarter)
+        out.append((i, G_c[i - 1] - ref, float(np.hypot(e_c[i - 1], ref_err))))
+    ok = out[-1][1] > SIGMAS * out[-1][2] and out[-1][1] > out[0][1]
+    return Finding("a central peak appears with depth", "G(x = 0) - G(|x| = z/4) at z = 1/4, 1/2, 3/4",
+                   "; ".join(f"i={i}: {_pm(v, e)}" for i, v, e in out), _name(ds), _verdict(ok, ds))
+
+
+def bottom_central_maximum(ds: xr.Dataset) -> Finding:
+    """At i = N only a central maximum: the row's largest G is at the centre, and the edge
+    grains are no peaks (they do not exceed their inner neighbours)."""
+    N = int(ds.attrs["N"])
+    X, G, err = row_profile(ds, N)
+    inside = np.abs(X) <= N / 2 + 1e-9
+    at_max = float(np.abs(X[inside][np.argmax(G[inside])]))
+    contrasts = [contrast(ds, N, side)[:2] for side in ("left", "right")]
+    ok = at_max <= 0.5 and all(c < SIGMAS * e for c, e in contrasts)
+    return Finding("only a central maximum at i = N", "|X - X0| of the maximum; edge contrasts at i = N",
+                   f"|X - X0| = {at_max:g}; " + ", ".join(_pm(c, e) for c, e in contrasts), _name(ds),
+                   _verdict(ok, ds))
+
+
+def interior_one_over_N(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
+    """Interior G ~ N^-a with a = 1: the preferred fit of the collapse."""
+    it = collapse["interior"]
+    plain = next(f for f in it["models"] if f["model"] == "N^-a g" and f["subset"] == "all N")
+    ok = abs(it["a"] - 1) <= SIGMAS * it["a_err"]
+    asymptotic = ok and abs(plain["a"] - 1) > SIGMAS * plain["a_err"]
+    used = [ds for ds in datasets if int(ds.attrs["N"]) in collapse["N"]]
+    return Finding("interior ~ 1/N", f"a of the preferred fit ({it['preferred']}); without the correction",
+                   f"a = {_pm(it['a'], it['a_err'])}; plain a = {_pm(plain['a'], plain['a_err'])}",
+                   f"N = {collapse['N']}", _verdict(ok, *used, asymptotic=asymptotic),
+                   f"chi^2/dof {it['chi2_dof']:.2f}; with (1 + d/N) the data prefer the correction"
+                   if asymptotic else f"chi^2/dof {it['chi2_dof']:.2f}")
+
+
+def edge_N_independent(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
+    """The edge stays fixed: G on the lattice direction at fixed z does not fall with N.
+    Tested by one exponent b (G ~ N^-b, b = 0 claimed) and by the preferred model's limit h(z)."""
+    edge = collapse["edge"]
+    b = edge["power_law"]
+    h = edge["at"].get("0.5", {})
+    curve = zip(edge["curve"]["h"], edge["curve"]["h_err"])
+    limit_positive = bool(edge["curve"]["h"]) and all(hz > SIGMAS * he for hz, he in curve)
+    exact = abs(b["b"]) <= SIGMAS * b["b_err"]
+    used = [ds for ds in datasets if int(ds.attrs["N"]) in collapse["N"]]
+    return Finding("edge N-independent (Fig 3b)",
+                   "one b of G ~ N^-b over the shared depths; h(1/2) of the preferred fit",
+                   f"b = {_pm(b['b'], b['b_err'])}; h(1/2) = {_pm(h.get('h', np.nan), h.get('h_err', np.nan))} "
+                   f"({edge['preferred']})", f"N = {collapse['N']}",
+                   _verdict(exact or limit_positive, *used, asymptotic=not exact),
+                   "G falls with N at fixed z, toward a finite limit h(z) > 0 at every shared z < 1"
+                   if limit_positive and not exact else "")
+
+
+def edge_above_interior(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
+    """As N -> infinity the edge stays above the interior at every z < 1: h(z) > 0 while the
+    interior falls as 1/N. At finite N the centre line overtakes the edge below a depth z*(N)."""
+    edge = collapse["edge"]
+    h, h_err = np.array(edge["curve"]["h"]), np.array(edge["curve"]["h_err"])
+    crossings = []
+    for ds in sorted(datasets, key=lambda d: int(d.attrs["N"])):
+        if int(ds.attrs["N"]) not in collapse["N"]:
+            continue
+        layers, z, G, _ = edge_series(ds, "right")
+        _, G_c, _ = centre_series(ds)
+        below = np.flatnonzero((G < G_c) & (layers >= CENTRE_FROM_LAYER))
+        crossings.append(f"N={int(ds.attrs['N'])}: z* = {z[below[0]]:.2f}" if below.size else
+                         f"N={int(ds.attrs['N'])}: none")
+    ok = bool(np.all(h > SIGMAS * h_err))
+    used = [ds for ds in datasets if int(ds.attrs["N"]) in collapse["N"]]
+    deepest = int(np.argmax(edge["curve"]["z"]))
+    return Finding("the edge stays above the interior as N -> infinity, at every z < 1",
+                   "h(z) at the deepest shared z; first depth where the centre exceeds the edge, per N",
+                   f"h({edge['curve']['z'][deepest]:g}) = {_pm(h[deepest], h_err[deepest])}; " + ", ".join(crossings),
+                   f"N = {collapse['N']}", _verdict(ok, *used, asymptotic=True),
+                   "the centre is ~ g/N, so z* moves toward 1 as N grows")
+
+
+# --- boundary conditions (Fig 6) --------------------------------------------------------------
+def independent_of_walls(fig6: list[xr.Dataset]) -> Finding:
+    """The double peak survives both right walls: in every regime of Fig 6, both lattice
+    directions have a positive contrast at z = 1/2 with the rigid and with the piston wall."""
+    parts, ok = [], True
+    for ds in sorted(fig6, key=lambda d: (float(d.attrs["p2"]), float(d.attrs["F"]), d.attrs["right_wall"])):
+        i = int(ds.attrs["N"]) // 2
+        cs = [contrast(ds, i, side) for side in ("left", "right")]
+        ok &= all(c > SIGMAS * e for c, e, _, _ in cs)
+        F_over_p = float(ds.attrs["F"]) / float(ds.attrs["p1"])
+        parts.append(f"{ds.attrs['right_wall']} p2={float(ds.attrs['p2']):g} F/p1={F_over_p:g}: "
+                     + "/".join(f"{c / e:.0f}σ" for c, e, _, _ in cs))
+    return Finding("independent of boundary conditions", "left/right contrast at z = 1/2 in standard errors, per wall",
+                   "; ".join(parts), "Fig 6 cases", _verdict(ok, *fig6))
+
+
+def wall_asymmetry(fig6: list[xr.Dataset]) -> Finding:
+    """The rigid wall breaks the mirror symmetry once laterals bind: right minus left lattice
+    direction at z = 1/2, rigid against piston, in the constrained p2 = 0 regime."""
+    constrained = [ds for ds in fig6 if float(ds.attrs["p2"]) == 0
+                   and float(ds.attrs["F"]) / float(ds.attrs["p1"]) > np.sqrt(3) / 2]
+    parts, rigid_asym = [], None
+    for ds in sorted(constrained, key=lambda d: d.attrs["right_wall"]):
+        i = int(ds.attrs["N"]) // 2
+        _, _, G_l, e_l = edge_series(ds, "left")
+        _, _, G_r, e_r = edge_series(ds, "right")
+        d, e = G_r[i - 1] - G_l[i - 1], float(np.hypot(e_l[i - 1], e_r[i - 1]))
+        parts.append(f"{ds.attrs['right_wall']}: {_pm(d, e)}")
+        if ds.attrs["right_wall"] == "rigid":
+            rigid_asym = (d, e)
+    ok = rigid_asym is not None and abs(rigid_asym[0]) > SIGMAS * rigid_asym[1]
+    return Finding("the rigid wall is left-right asymmetric once constrained (F/p1 > sqrt3/2)",
+                   "G(right direction) - G(left direction) at z = 1/2", "; ".join(parts) or "-", "Fig 6 cases",
+                   _verdict(ok, *constrained) if constrained else "not run")
+
+
+def load_to_the_boundary(fig6: list[xr.Dataset]) -> Finding:
+    """At p2 = 0, F/p1 > sqrt3/2 moves load to the boundary of the triangle: the share of the
+    row's load on its two lattice-direction grains at z = 1/2 grows (rigid wall)."""
+    rigid = sorted([ds for ds in fig6 if float(ds.attrs["p2"]) == 0 and ds.attrs["right_wall"] == "rigid"],
+                   key=lambda d: float(d.attrs["F"]) / float(d.attrs["p1"]))
+    if len(rigid) < 2:
+        return Finding("F/p1 > sqrt3/2 at p2 = 0 moves load to the triangle's boundary", "-", "-", "-", "not run")
+    shares = []
+    for ds in (rigid[0], rigid[-1]):
+        i = int(ds.attrs["N"]) // 2
+        s, e = 0.0, 0.0
+        for side in ("left", "right"):
+            _, _, G, err = edge_series(ds, side)
+            s, e = s + G[i - 1], e + err[i - 1] ** 2
+        shares.append((float(ds.attrs["F"]) / float(ds.attrs["p1"]), s, float(np.sqrt(e))))
+    (r0, s0, e0), (r1, s1, e1) = shares
+    ok = s1 - s0 > SIGMAS * np.hypot(e0, e1)
+    return Finding("F/p1 > sqrt3/2 at p2 = 0 moves load to the triangle's boundary",
+                   "share of the row's load on its two lattice-direction grains at z = 1/2 (rigid wall)",
+                   f"F/p1 = {r0:g}: {_pm(s0, e0)}; F/p1 = {r1:g}: {_pm(s1, e1)}",
+                   f"{_name(rigid[0])}, {_name(rigid[-1])}", _verdict(ok, *rigid))
+
+
+# --- pressure (Fig 4) -------------------------------------------------------------------------
+def pressure_N_independent(fig4: list[xr.Dataset], F_over_p: float, max_layer: int = 15) -> Finding:
+    """Under pressure G(i, X - X0) does not depend on N for N > i: chi^2 across N at one F/p,
+    over layers i <= max_layer (<= the smallest N) and the grains within two of the lattice directions."""
+    same = sorted([ds for ds in fig4 if abs(float(ds.attrs["F"]) / float(ds.attrs["p1"]) - F_over_p) < 1e-9],
+                  key=lambda d: int(d.attrs["N"]))
+    if len(same) < 2:
+        return Finding("under pressure, independent of N for N > i", "-", "-", "-", "not run")
+    layers = min(max_layer, min(int(ds.attrs["N"]) for ds in same) - 1)
+    chi2, dof, p = chi2_agreement(same, layers)
+    return Finding("under pressure, independent of N for N > i",
+                   f"chi^2 of one G(i, X - X0) for every N, layers 1..{layers}, F/p = {F_over_p:g}",
+                   f"chi^2/dof = {chi2:.1f}/{dof} = {chi2 / dof:.2f}, p = {p:.3g}",
+                   f"N = {[int(ds.attrs['N']) for ds in same]}", _verdict(p >= P_VALUE_MIN, *same))
+
+
+def width_independent(wide: xr.Dataset | None, narrow: xr.Dataset | None) -> Finding:
+    """Under pressure the response does not depend on the width P at fixed N (P = 2N+1 against wider)."""
+    if wide is None or narrow is None:
+        return Finding("independent of the width P", "-", "-", "-", "not run")
+    layers = min(15, int(wide.attrs["N"]) - 1)
+    chi2, dof, p = chi2_agreement([narrow, wide], layers)
+    return Finding("independent of the width P (under pressure)",
+                   f"chi^2 of one G(i, X - X0) for P = {int(narrow.attrs['P'])} and {int(wide.attrs['P'])}, "
+                   f"layers 1..{layers}",
+                   f"chi^2/dof = {chi2:.1f}/{dof} = {chi2 / dof:.2f}, p = {p:.3g}",
+                   f"{_name(narrow)}, {_name(wide)}", _verdict(p >= P_VALUE_MIN, wide, narrow))
+
+
+def penetration_depth(ds: xr.Dataset) -> tuple[int, list[tuple[int, float, float]]]:
+    """The deepest layer down to which the left lattice direction is a peak (contrast > 3 standard
+    errors on every layer from the top), and the contrasts per layer."""
+    N = int(ds.attrs["N"])
+    rows = [(i, *contrast(ds, i, "left")[:2]) for i in range(2, N + 1)]
+    depth = 1
+    for i, c, e in rows:
+        if not c > SIGMAS * e:
+            break
+        depth = i
+    return depth, rows
+
+
+def peaks_penetrate_deeper(fig4: list[xr.Dataset]) -> Finding:
+    """Under pressure the peaks penetrate deeper with larger F/p: the penetration depth of the
+    lattice-direction peak grows with F/p, at the largest N with every ratio."""
+    by_N: dict[int, list[xr.Dataset]] = {}
+    for ds in fig4:
+        by_N.setdefault(int(ds.attrs["N"]), []).append(ds)
+    N = max(by_N, key=lambda n: (len(by_N[n]), n))
+    cases = sorted(by_N[N], key=lambda d: float(d.attrs["F"]) / float(d.attrs["p1"]))
+    depths = [(float(ds.attrs["F"]) / float(ds.attrs["p1"]), penetration_depth(ds)[0]) for ds in cases]
+    values = [d for _, d in depths]
+    ok = len(values) > 1 and all(b >= a for a, b in zip(values, values[1:])) and values[-1] > values[0]
+    return Finding("peaks penetrate deeper as F/p grows",
+                   "deepest layer with the left lattice direction a peak (contrast > 3σ on every layer above)",
+                   ", ".join(f"F/p = {r:g}: i = {d}" for r, d in depths), f"N = {N}", _verdict(ok, *cases))
+
+
+def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
+             profile_F_over_p: float, width: tuple[xr.Dataset, xr.Dataset] | None = None) -> list[dict]:
+    """Every row of the findings page, in the paper's order."""
+    used = [ds for ds in fig3 if int(ds.attrs["N"]) in collapse["N"]]
+    largest = max(used, key=lambda d: int(d.attrs["N"]))
+    rows = [double_peak(largest), central_peak_with_depth(largest), bottom_central_maximum(largest),
+            interior_one_over_N(collapse, fig3), edge_N_independent(collapse, fig3),
+            edge_above_interior(collapse, fig3),
+            independent_of_walls(fig6), wall_asymmetry(fig6), pressure_N_independent(fig4, profile_F_over_p),
+            width_independent(*(width or (None, None))), peaks_penetrate_deeper(fig4), load_to_the_boundary(fig6)]
+    return [asdict(r) for r in rows]
+
+
+def findings_markdown(rows: list[dict], header: str) -> str:
+    """The findings page: one table row per claim."""
+    lines = [header, "", "| claim | measure | value | case | verdict |", "|---|---|---|---|---|"]
+    for r in rows:
+        note = f" ({r['note']})" if r["note"] else ""
+        lines.append(f"| {r['claim']} | {r['measure']}{note} | {r['value']} | {r['case']} | **{r['verdict']}** |")
+    return "\n".join(lines) + "\n"
