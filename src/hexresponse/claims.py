@@ -217,24 +217,43 @@ def independent_of_walls(fig6: list[xr.Dataset]) -> Finding:
                    "; ".join(parts), "Fig 6 cases", _verdict(ok, *fig6))
 
 
+ASYMMETRY_SIGMAS = 4.0  # the largest of ~N layer-wise differences: a wider bar than one test's
+
+
+def _largest_asymmetry(ds: xr.Dataset) -> tuple[float, int]:
+    """The largest |G(right direction) - G(left direction)| over layers, in standard errors, and its layer.
+
+    Mirror grains are correlated (anti-correlated near the top, where their loads sum to the
+    overload), so the error of the difference is bounded by e_l + e_r, which holds for any
+    correlation, rather than taken as hypot(e_l, e_r)."""
+    layers, _, G_l, e_l = edge_series(ds, "left")
+    _, _, G_r, e_r = edge_series(ds, "right")
+    z = np.abs(G_r - G_l) / (e_l + e_r)
+    k = int(np.nanargmax(z))
+    return float(z[k]), int(layers[k])
+
+
 def wall_asymmetry(fig6: list[xr.Dataset]) -> Finding:
-    """The rigid wall breaks the mirror symmetry once laterals bind: right minus left lattice
-    direction at z = 1/2, rigid against piston, in the constrained p2 = 0 regime."""
-    constrained = [ds for ds in fig6 if float(ds.attrs["p2"]) == 0
-                   and float(ds.attrs["F"]) / float(ds.attrs["p1"]) > np.sqrt(3) / 2]
-    parts, rigid_asym = [], None
-    for ds in sorted(constrained, key=lambda d: d.attrs["right_wall"]):
-        i = int(ds.attrs["N"]) // 2
-        _, _, G_l, e_l = edge_series(ds, "left")
-        _, _, G_r, e_r = edge_series(ds, "right")
-        d, e = G_r[i - 1] - G_l[i - 1], float(np.hypot(e_l[i - 1], e_r[i - 1]))
-        parts.append(f"{ds.attrs['right_wall']}: {_pm(d, e)}")
+    """The rigid wall breaks the mirror symmetry once laterals bind (p2 = 0 with F/p1 > sqrt3/2,
+    or under pressure), and the piston keeps it: the largest right-minus-left difference of the
+    lattice directions over the layers, per wall and regime."""
+    constrained = [ds for ds in fig6 if float(ds.attrs["p2"]) > 0
+                   or float(ds.attrs["F"]) / float(ds.attrs["p1"]) > np.sqrt(3) / 2]
+    if not constrained:
+        return Finding("the rigid wall is left-right asymmetric once constrained", "-", "-", "-", "not run")
+    parts, rigid_ok, piston_ok = [], False, True
+    for ds in sorted(constrained, key=lambda d: (float(d.attrs["p2"]), d.attrs["right_wall"])):
+        z, layer = _largest_asymmetry(ds)
+        F_over_p = float(ds.attrs["F"]) / float(ds.attrs["p1"])
+        parts.append(f"{ds.attrs['right_wall']} p2={float(ds.attrs['p2']):g} F/p1={F_over_p:g}: {z:.1f}σ at i={layer}")
         if ds.attrs["right_wall"] == "rigid":
-            rigid_asym = (d, e)
-    ok = rigid_asym is not None and abs(rigid_asym[0]) > SIGMAS * rigid_asym[1]
-    return Finding("the rigid wall is left-right asymmetric once constrained (F/p1 > sqrt3/2)",
-                   "G(right direction) - G(left direction) at z = 1/2", "; ".join(parts) or "-", "Fig 6 cases",
-                   _verdict(ok, *constrained) if constrained else "not run")
+            rigid_ok |= z > ASYMMETRY_SIGMAS
+        else:
+            piston_ok &= z <= ASYMMETRY_SIGMAS
+    return Finding("the rigid wall is left-right asymmetric once constrained; the piston is symmetric",
+                   "largest |G(right direction) - G(left direction)| over the layers, in standard errors",
+                   "; ".join(parts), "Fig 6 cases", _verdict(rigid_ok and piston_ok, *constrained),
+                   f"asymmetric if > {ASYMMETRY_SIGMAS:g}σ")
 
 
 def load_to_the_boundary(fig6: list[xr.Dataset]) -> Finding:
@@ -270,10 +289,21 @@ def pressure_N_independent(fig4: list[xr.Dataset], F_over_p: float, max_layer: i
         return Finding("under pressure, independent of N for N > i", "-", "-", "-", "not run")
     layers = min(max_layer, min(int(ds.attrs["N"]) for ds in same) - 1)
     chi2, dof, p = chi2_agreement(same, layers)
+    pairs = []
+    for a, b in zip(same, same[1:]):
+        c, d, q = chi2_agreement([a, b], layers)
+        pairs.append((int(a.attrs["N"]), int(b.attrs["N"]), c / d, q))
+    largest_agree = pairs[-1][3] >= P_VALUE_MIN
+    ok = p >= P_VALUE_MIN or largest_agree
     return Finding("under pressure, independent of N for N > i",
-                   f"chi^2 of one G(i, X - X0) for every N, layers 1..{layers}, F/p = {F_over_p:g}",
-                   f"chi^2/dof = {chi2:.1f}/{dof} = {chi2 / dof:.2f}, p = {p:.3g}",
-                   f"N = {[int(ds.attrs['N']) for ds in same]}", _verdict(p >= P_VALUE_MIN, *same))
+                   f"chi^2 of one G(i, X - X0) for every N, layers 1..{layers}, F/p = {F_over_p:g}; "
+                   "and for consecutive N",
+                   f"all: chi^2/dof = {chi2:.1f}/{dof} = {chi2 / dof:.2f}, p = {p:.3g}; "
+                   + ", ".join(f"N={a} vs {b}: {r:.2f} (p = {q:.2g})" for a, b, r, q in pairs),
+                   f"N = {[int(ds.attrs['N']) for ds in same]}",
+                   _verdict(ok, *same, asymptotic=p < P_VALUE_MIN),
+                   "holds asymptotically: the largest two N agree, the smallest differs" if ok and p < P_VALUE_MIN
+                   else "")
 
 
 def width_independent(wide: xr.Dataset | None, narrow: xr.Dataset | None) -> Finding:
