@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures test lint pytest ci-grid bench-hopsy
+.PHONY: install figures findings test lint pytest ci-grid bench-hopsy
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -17,6 +17,11 @@ install: $(STAMP)
 
 figures: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
+
+# docs/findings.md: the claims page of the extended grid (N up to 80), regenerated from its results
+findings: $(STAMP)
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/extended.yaml
+	cp results/extended/analysis/findings.md docs/findings.md
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -364,7 +364,11 @@ def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Datas
 def findings_markdown(rows: list[dict], header: str) -> str:
     """The findings page: one table row per claim."""
     lines = [header, "", "| claim | measure | value | case | verdict |", "|---|---|---|---|---|"]
+    def cell(text: str) -> str:
+        return str(text).replace("|", "\\|")   # |x| would split the table's cells
+
     for r in rows:
         note = f" ({r['note']})" if r["note"] else ""
-        lines.append(f"| {r['claim']} | {r['measure']}{note} | {r['value']} | {r['case']} | **{r['verdict']}** |")
+        lines.append(f"| {cell(r['claim'])} | {cell(r['measure'] + note)} | {cell(r['value'])} | {cell(r['case'])} "
+                     f"| **{cell(r['verdict'])}** |")
     return "\n".join(lines) + "\n"
