@@ -68,6 +68,25 @@ def centre_series(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(z), np.array(G), np.array(err)
 
 
+def row_profile(ds: xr.Dataset, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(X - X0, G, G_err) of every grain of layer i."""
+    pk = Case.from_attrs(ds.attrs).packing
+    columns = pk.column_of[pk.layer_of == i]
+    return pk.X[pk.layer_of == i] - pk.X0, ds.G.values[i, columns], ds.G_err.values[i, columns]
+
+
+def contrast(ds: xr.Dataset, i: int, side: str) -> tuple[float, float, float, float]:
+    """(edge - first inner, its error, first inner - second inner, its error) on layer i."""
+    X, G, err = row_profile(ds, i)
+    sign = -1 if side == "left" else 1
+    at = {round(float(x) * 2): k for k, x in enumerate(X)}
+    edge, inner1, inner2 = (at.get(sign * (i - 2 * s)) for s in range(3))
+    if None in (edge, inner1, inner2):
+        return np.nan, np.nan, np.nan, np.nan
+    return (G[edge] - G[inner1], float(np.hypot(err[edge], err[inner1])),
+            G[inner1] - G[inner2], float(np.hypot(err[inner1], err[inner2])))
+
+
 def _interp(x_new, x, y, err):
     """Linear interpolation with the error of the interpolated value (independent points)."""
     k = np.clip(np.searchsorted(x, x_new) - 1, 0, len(x) - 2)
@@ -343,3 +362,135 @@ def collapse_grains(packing, interior_depths, edge_depths) -> np.ndarray:
             if 1 <= i <= N:
                 mask[packing.grain_index(i, packing.edge_column(i, "right"))] = True
     return mask
+
+
+# --- beyond the paper: how deep and how wide the peaks are under pressure ----------------------
+PEAK_MODELS = ("A exp(-i/l)", "A i^-c", "A exp(-i/l) + B")
+FIT_DEPTH = 0.75    # fit layers i <= 0.75 N: the floor bends the last layers (it takes q = 1/2)
+WIDTH_WINDOW = 3    # grains either side of a lattice direction in the width's window
+
+
+def _peak_model(model: str, i: np.ndarray, p: np.ndarray) -> np.ndarray:
+    if model == "A exp(-i/l)":
+        return p[0] * np.exp(-i / p[1])
+    if model == "A i^-c":
+        return p[0] * i ** -p[1]
+    return p[0] * np.exp(-i / p[1]) + p[2]
+
+
+def fit_peak_decay(i: np.ndarray, G: np.ndarray, err: np.ndarray) -> dict:
+    """Fit G(i) on a lattice direction by the three PEAK_MODELS (weighted least squares);
+    each with its parameters, errors, chi^2/dof and AIC, and the preferred model (lowest AIC)."""
+    i, G, err = (np.asarray(a, float) for a in (i, G, err))
+    positive = G > 0
+    slope = np.polyfit(i[positive], np.log(G[positive]), 1)[0] if positive.sum() > 1 else -0.1
+    l0 = -1.0 / slope if slope < 0 else float(i.max())
+    starts = {"A exp(-i/l)": [G[0] * np.exp(i[0] / l0), l0], "A i^-c": [G[0] * i[0], 1.0],
+              "A exp(-i/l) + B": [G[0] * np.exp(i[0] / l0), l0, 0.0]}
+    names = {"A exp(-i/l)": ("A", "l"), "A i^-c": ("A", "c"), "A exp(-i/l) + B": ("A", "l", "B")}
+    fits = {}
+    for model in PEAK_MODELS:
+        k = len(starts[model])
+        if len(i) <= k:
+            continue
+        result = scipy.optimize.least_squares(lambda p, m=model: (_peak_model(m, i, p) - G) / err, starts[model],
+                                              method="trf", x_scale="jac")
+        cov = np.linalg.pinv(result.jac.T @ result.jac)
+        chi2 = float(np.sum(result.fun ** 2))
+        fit = {"chi2": chi2, "dof": len(i) - k, "chi2_dof": chi2 / (len(i) - k), "aic": _aic(chi2, k)}
+        for n, (name, value) in enumerate(zip(names[model], result.x)):
+            fit[name], fit[f"{name}_err"] = float(value), float(np.sqrt(cov[n, n]))
+        fits[model] = fit
+    preferred = min(fits, key=lambda m: fits[m]["aic"]) if fits else None
+    return {"fits": fits, "preferred": preferred, "layers": [int(i.min()), int(i.max())] if len(i) else []}
+
+
+def peak_width(ds: xr.Dataset, side: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(i, width, width error) of the peak on a lattice direction, in grains: the second moment,
+    about the direction, of G above a linear background through the window's two end grains,
+    within WIDTH_WINDOW grains of it. A peak one grain wide gives about 0.5 or less; a diffusive
+    one grows as sqrt(i), an elastic one as i. Only layers where the direction is still a peak
+    (contrast > 3 standard errors) and whose window stays clear of the centre line count."""
+    pk = Case.from_attrs(ds.attrs).packing
+    sign = -1 if side == "left" else 1
+    w = WIDTH_WINDOW
+    out_i, out_w, out_e = [], [], []
+    for i in range(2 * (w + 1), pk.N + 1):
+        c, c_err, _, _ = contrast(ds, i, side)
+        if not c > 3 * c_err:
+            break                                  # the peak has merged into the background
+        X, G, err = row_profile(ds, i)
+        d = X - sign * i / 2
+        window = np.abs(d) <= w + 1e-9
+        if window.sum() < 2 * w + 1:
+            break                                  # the window runs into a wall
+        order = np.argsort(d[window])
+        d, G, err = d[window][order], G[window][order], err[window][order]
+        t = (d - d[0]) / (d[-1] - d[0])
+        excess = G - ((1 - t) * G[0] + t * G[-1])
+        positive = excess > 0
+        total = excess[positive].sum()
+        if total <= 0:
+            break
+        m2 = float(np.sum(excess[positive] * d[positive] ** 2) / total)
+        # error by propagation from independent grain errors, through the excess and the background
+        grad = np.where(positive, (d ** 2 - m2) / total, 0.0)
+        grad_ends = -np.array([np.sum(grad * (1 - t)), np.sum(grad * t)])
+        var = np.sum((grad * err) ** 2) + np.sum((grad_ends * err[[0, -1]]) ** 2)
+        width = np.sqrt(m2)
+        out_i.append(i)
+        out_w.append(width)
+        out_e.append(float(np.sqrt(var) / (2 * max(width, 1e-12))))
+    return np.array(out_i, int), np.array(out_w), np.array(out_e)
+
+
+def width_exponent(i: np.ndarray, width: np.ndarray, err: np.ndarray) -> dict:
+    """width ~ W0 i^beta by weighted least squares in logs: beta ~ 0 for a propagating peak,
+    1/2 for a diffusive one, 1 for an elastic one."""
+    keep = (width > 0) & (err > 0)
+    if keep.sum() < 3:
+        return {"beta": float("nan"), "beta_err": float("nan"), "chi2_dof": float("nan")}
+    coef, cov, chi2, dof = _wls(np.stack([np.ones(keep.sum()), np.log(i[keep])], axis=1), np.log(width[keep]),
+                                err[keep] / width[keep])
+    return {"beta": float(coef[1]), "beta_err": float(np.sqrt(cov[1, 1])), "chi2_dof": chi2 / dof,
+            "W0": float(np.exp(coef[0]))}
+
+
+def penetration(datasets: list[xr.Dataset]) -> dict:
+    """Per pressure case and lattice direction: the decay fits of G with depth, the preferred
+    model and its length l (or exponent c), and the peak width against depth with its exponent."""
+    cases = []
+    for ds in sorted(datasets, key=lambda d: (float(d.attrs["F"]) / float(d.attrs["p1"]), int(d.attrs["N"]))):
+        N = int(ds.attrs["N"])
+        entry = {"case": Case.from_attrs(ds.attrs).name, "N": N, "converged": int(ds.attrs.get("converged", 1)),
+                 "F_over_p": float(ds.attrs["F"]) / float(ds.attrs["p1"]), "sides": {}}
+        for side in ("left", "right"):
+            i, _, G, err = edge_series(ds, side)
+            use = i <= max(int(FIT_DEPTH * N), 4)
+            decay = fit_peak_decay(i[use], G[use], np.maximum(err[use], 1e-12))
+            wi, w, we = peak_width(ds, side)
+            entry["sides"][side] = {"decay": decay, "width": {"i": wi.tolist(), "width": w.tolist(), "err": we.tolist(),
+                                                             **width_exponent(wi, w, we)}}
+        cases.append(entry)
+    return {"cases": cases, "models": list(PEAK_MODELS), "fit_depth": FIT_DEPTH, "width_window": WIDTH_WINDOW,
+            "method": "G on each lattice direction against i <= 0.75 N, fitted by weighted least squares; "
+                      "width: the second moment of G above a linear background, within 3 grains, while a peak"}
+
+
+def penetration_table(result: dict) -> list[dict]:
+    """Flat rows for penetration.csv: one per case, side and model, and the width exponent."""
+    rows = []
+    for c in result["cases"]:
+        for side, s in c["sides"].items():
+            for model, f in s["decay"]["fits"].items():
+                scale = "l" if "l" in f else "c"
+                rows.append({"case": c["case"], "N": c["N"], "F_over_p": c["F_over_p"], "side": side,
+                             "quantity": "decay", "model": model, "value": f[scale], "error": f[f"{scale}_err"],
+                             "chi2_dof": f["chi2_dof"], "aic": f["aic"], "preferred": model == s["decay"]["preferred"],
+                             "converged": c["converged"]})
+            w = s["width"]
+            rows.append({"case": c["case"], "N": c["N"], "F_over_p": c["F_over_p"], "side": side,
+                         "quantity": "width exponent beta", "model": "W0 i^beta", "value": w["beta"],
+                         "error": w["beta_err"], "chi2_dof": w["chi2_dof"], "aic": "", "preferred": "",
+                         "converged": c["converged"]})
+    return rows

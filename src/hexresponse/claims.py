@@ -8,7 +8,8 @@ verdict is one of:
 - "holds asymptotically": it holds for the N -> infinity limit of the fits, not at each N;
 - "contradicted at these sizes": the data say otherwise;
 - "not run": the config lacks the cases, or "unconverged inputs": the case's chains failed
-  their diagnostics, so its error bars (and the verdict) are not to be trusted.
+  their diagnostics, so its error bars (and the verdict) are not to be trusted;
+- "measured", for a question beyond the paper that claims no answer.
 
 The physics of each measure is in its function's docstring. "Contrast" is the excess of a
 lattice-direction grain over the next grain inward on its row: a one-grain-wide peak has a
@@ -22,7 +23,7 @@ import numpy as np
 import scipy.stats
 import xarray as xr
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series
+from .analysis import CENTRE_FROM_LAYER, centre_series, contrast, edge_series, row_profile
 from .case import Case
 
 SIGMAS = 3.0          # a claimed difference must exceed this many standard errors
@@ -54,25 +55,6 @@ def _verdict(ok: bool, *datasets: xr.Dataset, asymptotic: bool = False) -> str:
 
 def _pm(value: float, err: float, digits: int = 4) -> str:
     return f"{value:.{digits}f} ± {err:.{digits}f}"
-
-
-def row_profile(ds: xr.Dataset, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(X - X0, G, G_err) of every grain of layer i."""
-    pk = Case.from_attrs(ds.attrs).packing
-    columns = pk.column_of[pk.layer_of == i]
-    return pk.X[pk.layer_of == i] - pk.X0, ds.G.values[i, columns], ds.G_err.values[i, columns]
-
-
-def contrast(ds: xr.Dataset, i: int, side: str) -> tuple[float, float, float, float]:
-    """(edge - first inner, its error, first inner - second inner, its error) on layer i."""
-    X, G, err = row_profile(ds, i)
-    sign = -1 if side == "left" else 1
-    at = {round(float(x) * 2): k for k, x in enumerate(X)}
-    edge, inner1, inner2 = (at.get(sign * (i - 2 * s)) for s in range(3))
-    if None in (edge, inner1, inner2):
-        return np.nan, np.nan, np.nan, np.nan
-    return (G[edge] - G[inner1], float(np.hypot(err[edge], err[inner1])),
-            G[inner1] - G[inner2], float(np.hypot(err[inner1], err[inner2])))
 
 
 def chi2_agreement(datasets: list[xr.Dataset], max_layer: int, halo: int = 2) -> tuple[float, int, float]:
@@ -348,8 +330,57 @@ def peaks_penetrate_deeper(fig4: list[xr.Dataset]) -> Finding:
                    ", ".join(f"F/p = {r:g}: i = {d}" for r, d in depths), f"N = {N}", _verdict(ok, *cases))
 
 
+def penetration_length(penetration: dict) -> Finding:
+    """Beyond the paper: the decay length l of G on the lattice directions (preferred model
+    A exp(-i/l) + B) against F/p, at the largest N with every ratio; it should grow with F/p."""
+    cases = penetration["cases"]
+    counts = {}
+    for c in cases:
+        counts.setdefault(c["N"], set()).add(c["F_over_p"])
+    N = max(counts, key=lambda n: (len(counts[n]), n))
+    parts, lengths, converged = [], [], True
+    for c in sorted((c for c in cases if c["N"] == N), key=lambda c: c["F_over_p"]):
+        converged &= bool(c["converged"])
+        per_side = []
+        for side in ("left", "right"):
+            decay = c["sides"][side]["decay"]
+            fit = decay["fits"].get(decay["preferred"] or "", {})
+            if "l" in fit:
+                per_side.append((fit["l"], fit["l_err"]))
+        if per_side:
+            l = float(np.mean([v for v, _ in per_side]))
+            e = float(np.sqrt(np.sum([x ** 2 for _, x in per_side]))) / len(per_side)
+            lengths.append((c["F_over_p"], l, e))
+            parts.append(f"F/p = {c['F_over_p']:g}: l = {_pm(l, e, 2)}")
+    ok = len(lengths) > 1 and all(b[1] - a[1] > SIGMAS * np.hypot(a[2], b[2]) for a, b in zip(lengths, lengths[1:]))
+    preferred = {c["sides"][s]["decay"]["preferred"] for c in cases for s in c["sides"]}
+    verdict = ("holds" if ok else "contradicted at these sizes") + ("" if converged else " (unconverged inputs)")
+    return Finding("beyond the paper: the penetration length grows with F/p",
+                   "decay length l of G on the lattice directions (mean of both), i <= 0.75 N",
+                   "; ".join(parts), f"N = {N}", verdict,
+                   "preferred model in every case: " + ", ".join(sorted(p for p in preferred if p)))
+
+
+def peak_width_growth(penetration: dict) -> Finding:
+    """Beyond the paper: how the peak's width grows with depth while it is a peak, width ~ i^beta:
+    beta ~ 0 propagating, 1/2 diffusive, 1 elastic; and its width in grains where it fades."""
+    parts, converged = [], True
+    for c in sorted(penetration["cases"], key=lambda c: (c["N"], c["F_over_p"])):
+        w = c["sides"]["left"]["width"]
+        if len(w["i"]) >= 3:
+            converged &= bool(c["converged"])
+            parts.append(f"N={c['N']} F/p={c['F_over_p']:g}: β = {_pm(w['beta'], w['beta_err'], 2)}, "
+                         f"width {w['width'][0]:.2f} at i={w['i'][0]} to {w['width'][-1]:.2f} at i={w['i'][-1]}")
+    verdict = "measured" + ("" if converged else " (unconverged inputs)") if parts else "not run"
+    return Finding("beyond the paper: the width of the peak against depth",
+                   "second moment of G above a linear background within 3 grains of the left direction",
+                   "; ".join(parts) or "-", "pressure cases", verdict,
+                   "a peak about one grain wide that fades, rather than a diffusive one spreading its weight")
+
+
 def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
-             profile_F_over_p: float, width: tuple[xr.Dataset, xr.Dataset] | None = None) -> list[dict]:
+             profile_F_over_p: float, width: tuple[xr.Dataset, xr.Dataset] | None = None,
+             penetration: dict | None = None) -> list[dict]:
     """Every row of the findings page, in the paper's order."""
     used = [ds for ds in fig3 if int(ds.attrs["N"]) in collapse["N"]]
     largest = max(used, key=lambda d: int(d.attrs["N"]))
@@ -358,6 +389,8 @@ def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Datas
             edge_above_interior(collapse, fig3),
             independent_of_walls(fig6), wall_asymmetry(fig6), pressure_N_independent(fig4, profile_F_over_p),
             width_independent(*(width or (None, None))), peaks_penetrate_deeper(fig4), load_to_the_boundary(fig6)]
+    if penetration is not None:
+        rows += [penetration_length(penetration), peak_width_growth(penetration)]
     return [asdict(r) for r in rows]
 
 

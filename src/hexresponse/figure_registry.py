@@ -21,13 +21,15 @@ def _no_params(config: dict) -> dict:
 @dataclass(frozen=True)
 class FigureEntry:
     """One figure: `responses` names the figure group (grid.figure_groups) whose response
-    datasets it draws, `state` and `collapse` whether it reads the Fig 1 state or the
-    collapse result, and `params` picks its settings from the config."""
+    datasets it draws, `state`, `collapse` and `penetration` whether it reads the Fig 1 state,
+    the collapse result or the peaks' penetration result, and `params` picks its settings
+    from the config."""
 
     name: str
     responses: str | None = None
     state: bool = False
     collapse: bool = False
+    penetration: bool = False
     params: Callable[[dict], dict] = field(default=_no_params, compare=False)
 
 
@@ -42,5 +44,6 @@ REGISTRY = (
     FigureEntry("fig4b_lattice_direction", responses="fig4b"),
     FigureEntry("fig5_thermodynamic_limit", responses="fig3", collapse=True),
     FigureEntry("fig6_boundary_conditions", responses="fig6"),
+    FigureEntry("fig7_penetration", penetration=True),
 )
 FIGURES = {entry.name: entry for entry in REGISTRY}

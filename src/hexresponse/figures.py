@@ -288,6 +288,60 @@ def fig6_boundary_conditions(responses: list[xr.Dataset], stem) -> None:
     save(fig, stem)
 
 
+# --- Fig 7 -----------------------------------------------------------------------------
+def _decay_scale(decay: dict) -> tuple[str, float, float]:
+    """The preferred decay model's length l (or exponent c) and its error."""
+    fit = decay["fits"][decay["preferred"]]
+    name = "l" if "l" in fit else "c"
+    return name, fit[name], fit[f"{name}_err"]
+
+
+def fig7_penetration(penetration: dict, stem) -> None:
+    """(a) The decay length l of G on the lattice directions against F/p, per N and side;
+    (b) the peak's width in grains against depth, per F/p, at the largest N with every ratio."""
+    cases = penetration["cases"]
+    Ns = sorted({c["N"] for c in cases})
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.6, 3.5))
+    for N, color in zip(Ns, _colours(len(Ns))):
+        for side, marker in (("left", "o"), ("right", "s")):
+            rows = [(c["F_over_p"], *_decay_scale(c["sides"][side]["decay"]), c["converged"]) for c in cases
+                    if c["N"] == N and c["sides"][side]["decay"]["preferred"]]
+            rows = [r for r in rows if r[1] == "l"]
+            if not rows:
+                continue
+            ok = all(r[4] for r in rows)
+            F, _, l, err, _ = zip(*rows)
+            ax.errorbar(F, l, yerr=err, color=color, marker=marker, ms=4, capsize=2, lw=1, ls="-" if ok else ":",
+                        mfc=color if ok else "none",
+                        label=f"N = {N}, {side}" + ("" if ok else " (NOT CONVERGED)"))
+    ax.set_xlabel("F/p")
+    ax.set_ylabel("decay length l (layers)")
+    ax.set_title("(a) G on a lattice direction ~ A exp(−i/l) + B", fontsize=8)
+    ax.legend(fontsize=6, ncol=2)
+    counts = {N: len({c["F_over_p"] for c in cases if c["N"] == N}) for N in Ns}
+    N = max(Ns, key=lambda n: (counts[n], n))
+    ratios = sorted({c["F_over_p"] for c in cases if c["N"] == N})
+    for ratio, color in zip(ratios, _colours(len(ratios))):
+        c = next(c for c in cases if c["N"] == N and c["F_over_p"] == ratio)
+        for side, ls in (("left", "-"), ("right", "--")):
+            w = c["sides"][side]["width"]
+            if not w["i"]:
+                continue
+            label = f"F/p = {ratio:g}, {side}: β = {w['beta']:.2f} ± {w['beta_err']:.2f}"
+            bx.errorbar(w["i"], w["width"], yerr=w["err"], color=color, ls=ls if c["converged"] else ":", marker="o",
+                        ms=3, capsize=2, lw=1, mfc=color if c["converged"] else "none",
+                        label=label + ("" if c["converged"] else " (NOT CONVERGED)"))
+    i = np.arange(2, N + 1)
+    bx.plot(i, 0.5 * np.sqrt(i / i[0]), color="0.6", lw=0.8, ls=":", label="∝ √i (diffusive)")
+    bx.set_xlabel("i")
+    bx.set_ylabel("peak width (grains)")
+    bx.set_title(f"(b) width while the direction is a peak, N = {N}", fontsize=8)
+    bx.legend(fontsize=6)
+    fig.suptitle("Fig. 7: how deep and how wide the peaks go, $p_1 = p_2 = p$")
+    fig.tight_layout()
+    save(fig, stem)
+
+
 def geometry_sketch(packing: Packing, stem) -> None:
     """docs/ drawing: grain labels (i, j), contacts, walls and F1..F6 on one bulk grain."""
     pk = packing

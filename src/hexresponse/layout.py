@@ -79,6 +79,10 @@ class Layout:
     def collapse(self, ext: str) -> str:
         return self._path("analysis", f"collapse.{ext}")
 
+    def penetration(self, ext: str) -> str:
+        """The decay length and width of the lattice-direction peaks under pressure."""
+        return self._path("analysis", f"penetration.{ext}")
+
     def findings(self, ext: str) -> str:
         """The paper's claims with numbers and verdicts (md: the page, json: the rows)."""
         return self._path("analysis", f"findings.{ext}")

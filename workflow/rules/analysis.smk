@@ -19,6 +19,24 @@ rule collapse:
         "../scripts/collapse.py"
 
 
+
+# How deep and how wide the lattice-direction peaks are under pressure (Fig 4's cases).
+rule penetration:
+    input:
+        group_responses("fig4b"),
+    output:
+        json=LAYOUT.penetration("json"),
+        csv=LAYOUT.penetration("csv"),
+    params:
+        code=code_of("analysis"),
+    log:
+        LAYOUT.log("analysis", "penetration"),
+    benchmark:
+        LAYOUT.benchmark("analysis", "penetration")
+    script:
+        "../scripts/penetration.py"
+
+
 # The paper's claims, one row each with its number, error, case and verdict (hexresponse.claims).
 rule findings:
     input:
@@ -27,6 +45,7 @@ rule findings:
         fig6=group_responses("fig6"),
         width=group_responses("width"),
         collapse=rules.collapse.output.json,
+        penetration=rules.penetration.output.json,
     output:
         md=LAYOUT.findings("md"),
         json=LAYOUT.findings("json"),

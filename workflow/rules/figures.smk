@@ -3,7 +3,7 @@
 
 
 def figure_inputs(entry):
-    """The named inputs of a figure rule: its response group, the Fig 1 state, the collapse."""
+    """The named inputs of a figure rule: its response group, the Fig 1 state, the analyses."""
 
     def inputs(wildcards):
         named = {}
@@ -13,6 +13,8 @@ def figure_inputs(entry):
             named["state"] = rules.sample_state.output[0]
         if entry.collapse:
             named["collapse"] = rules.collapse.output.json
+        if entry.penetration:
+            named["penetration"] = rules.penetration.output.json
         return named
 
     return inputs
