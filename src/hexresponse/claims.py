@@ -78,6 +78,7 @@ def chi2_agreement(datasets: list[xr.Dataset], max_layer: int, halo: int = 2) ->
 
 # --- p2 = 0 (Fig 3 and the collapse) ---------------------------------------------------------
 SHOULDER_MAX = 0.1  # one grain wide: the next grain's own step is under a tenth of the peak's
+ONE_GRAIN_WIDE = 1.5  # a second-moment width (grains) up to which a peak counts as about one grain wide
 
 
 def double_peak(ds: xr.Dataset) -> Finding:
@@ -164,7 +165,7 @@ def edge_above_interior(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
     interior falls as 1/N. At finite N the centre line overtakes the edge below a depth z*(N)."""
     edge = collapse["edge"]
     h, h_err = np.array(edge["curve"]["h"]), np.array(edge["curve"]["h_err"])
-    crossings = []
+    crossings, depths = [], []
     for ds in sorted(datasets, key=lambda d: int(d.attrs["N"])):
         if int(ds.attrs["N"]) not in collapse["N"]:
             continue
@@ -173,6 +174,7 @@ def edge_above_interior(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
         below = np.flatnonzero((G < G_c) & (layers >= CENTRE_FROM_LAYER))
         crossings.append(f"N={int(ds.attrs['N'])}: z* = {z[below[0]]:.2f}" if below.size else
                          f"N={int(ds.attrs['N'])}: none")
+        depths.append(z[below[0]] if below.size else 1.0)
     ok = bool(np.all(h > SIGMAS * h_err))
     used = [ds for ds in datasets if int(ds.attrs["N"]) in collapse["N"]]
     deepest = int(np.argmax(edge["curve"]["z"]))
@@ -180,7 +182,8 @@ def edge_above_interior(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
                    "h(z) at the deepest shared z; first depth where the centre exceeds the edge, per N",
                    f"h({edge['curve']['z'][deepest]:g}) = {_pm(h[deepest], h_err[deepest])}; " + ", ".join(crossings),
                    f"N = {collapse['N']}", _verdict(ok, *used, asymptotic=True),
-                   "the centre is ~ g/N, so z* moves toward 1 as N grows")
+                   "z* deepens with N, as a centre ~ g/N below a fixed edge h(z) implies"
+                   if all(b >= a for a, b in zip(depths, depths[1:])) else "z* does not deepen with N")
 
 
 # --- boundary conditions (Fig 6) --------------------------------------------------------------
@@ -364,18 +367,20 @@ def penetration_length(penetration: dict) -> Finding:
 def peak_width_growth(penetration: dict) -> Finding:
     """Beyond the paper: how the peak's width grows with depth while it is a peak, width ~ i^beta:
     beta ~ 0 propagating, 1/2 diffusive, 1 elastic; and its width in grains where it fades."""
-    parts, converged = [], True
+    parts, converged, widest = [], True, 0.0
     for c in sorted(penetration["cases"], key=lambda c: (c["N"], c["F_over_p"])):
         w = c["sides"]["left"]["width"]
         if len(w["i"]) >= 3:
             converged &= bool(c["converged"])
+            widest = max(widest, max(w["width"]))
             parts.append(f"N={c['N']} F/p={c['F_over_p']:g}: β = {_pm(w['beta'], w['beta_err'], 2)}, "
                          f"width {w['width'][0]:.2f} at i={w['i'][0]} to {w['width'][-1]:.2f} at i={w['i'][-1]}")
     verdict = "measured" + ("" if converged else " (unconverged inputs)") if parts else "not run"
     return Finding("beyond the paper: the width of the peak against depth",
                    "second moment of G above a linear background within 3 grains of the left direction",
                    "; ".join(parts) or "-", "pressure cases", verdict,
-                   "a peak about one grain wide that fades, rather than a diffusive one spreading its weight")
+                   f"the widest is {widest:.2f} grains: " + ("the peak stays about one grain wide while it fades"
+                                                              if widest <= ONE_GRAIN_WIDE else "the peak spreads"))
 
 
 def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
