@@ -2,7 +2,17 @@
 import numpy as np
 import pytest
 
-from hexresponse.analysis import collapse, collapse_grains, edge_series, interior_profile
+from hexresponse.analysis import (
+    collapse,
+    collapse_grains,
+    edge_series,
+    fit_peak_decay,
+    interior_profile,
+    peak_width,
+    penetration,
+    penetration_table,
+    width_exponent,
+)
 from hexresponse.case import Case
 from hexresponse.io import response_dataset
 
@@ -108,3 +118,57 @@ def test_unconverged_cases_are_left_out_while_three_remain():
     few = [synthetic(N, converged=int(N == 10)) for N in (10, 20, 40)]
     result = collapse(few, interior_depths=(0.5,), edge_depths=(0.5,))
     assert result["N"] == [10, 20, 40] and result["unconverged_inputs"] == [20, 40]
+
+
+# --- penetration and width under pressure ------------------------------------------------------
+def test_decay_fits_recover_length_and_exponent():
+    i = np.arange(1, 31, dtype=float)
+    err = np.full_like(i, 1e-4)
+    G = 0.4 * np.exp(-i / 6.0) + 0.02
+    result = fit_peak_decay(i, G, err)
+    assert result["preferred"] == "A exp(-i/l) + B"
+    fit = result["fits"]["A exp(-i/l) + B"]
+    assert fit["l"] == pytest.approx(6.0, rel=1e-6) and fit["B"] == pytest.approx(0.02, abs=1e-7)
+    power = fit_peak_decay(i, 0.5 * i ** -0.7, err)
+    assert power["preferred"] == "A i^-c" and power["fits"]["A i^-c"]["c"] == pytest.approx(0.7, rel=1e-6)
+
+
+def pressure_dataset(N, G_of, err=1e-4):
+    case = Case.build(N, 1.0, 1.0, 10.0)
+    pk = case.packing
+    G = np.array([G_of(i, x) for i, x in zip(pk.layer_of, pk.X - pk.X0)])
+    return response_dataset(case, G * case.F, np.full_like(G, err * case.F), np.zeros_like(G), np.zeros_like(G),
+                            {"converged": 1, "rhat_max": 1.0, "ess_min": 1e9})
+
+
+def test_width_of_a_one_grain_peak_and_of_a_gaussian():
+    def sharp(i, x):
+        return 0.01 + (0.2 if abs(abs(x) - i / 2) < 1e-9 else 0.0)
+
+    i, width, _ = peak_width(pressure_dataset(30, sharp), "left")
+    assert list(i) == list(range(8, 31)) and np.allclose(width, 0.0)
+
+    def gaussian(i, x):
+        d, s = abs(x) - i / 2, 0.25 * np.sqrt(max(i, 1))
+        return 0.01 + 0.2 * np.exp(-d * d / (2 * s ** 2))
+
+    i, width, err = peak_width(pressure_dataset(30, gaussian), "right")
+    # the 3-grain window trims a wider peak's tails: within 2% up to 0.87 grain (i = 12),
+    # 5% low at 1 grain (i = 16), 19% low at 1.4 grains (i = 30), as the docstring says
+    narrow = i <= 12
+    assert np.allclose(width[narrow], 0.25 * np.sqrt(i[narrow]), rtol=0.02) and np.all(err > 0)
+    assert width[i == 16][0] == pytest.approx(0.95, abs=0.01)
+    assert width[-1] / (0.25 * np.sqrt(30)) == pytest.approx(0.81, abs=0.01)
+    exponent = width_exponent(i[narrow], width[narrow], err[narrow])
+    assert exponent["beta"] == pytest.approx(0.5, abs=0.05)
+
+
+def test_penetration_reports_every_case_and_side():
+    ds = pressure_dataset(20, lambda i, x: 0.01 + (0.3 * np.exp(-i / 5) if abs(abs(x) - i / 2) < 1e-9 else 0.0))
+    result = penetration([ds])
+    side = result["cases"][0]["sides"]["left"]
+    assert side["decay"]["layers"] == [1, 15]   # i <= 0.75 N
+    assert side["decay"]["preferred"] == "A exp(-i/l) + B"
+    assert side["decay"]["fits"]["A exp(-i/l) + B"]["l"] == pytest.approx(5.0, rel=1e-6)
+    rows = penetration_table(result)
+    assert {r["side"] for r in rows} == {"left", "right"} and len(rows) == 2 * (3 + 1)

@@ -410,7 +410,9 @@ def peak_width(ds: xr.Dataset, side: str) -> tuple[np.ndarray, np.ndarray, np.nd
     about the direction, of G above a linear background through the window's two end grains,
     within WIDTH_WINDOW grains of it. A peak one grain wide gives about 0.5 or less; a diffusive
     one grows as sqrt(i), an elastic one as i. Only layers where the direction is still a peak
-    (contrast > 3 standard errors) and whose window stays clear of the centre line count."""
+    (contrast > 3 standard errors) and whose window stays clear of the centre line count.
+    The window trims a wider peak's tails: a Gaussian's width comes out 2% low at 0.87 grain, 5%
+    at 1 grain and 19% at 1.4 grains (tests/test_analysis.py): beyond about a grain, a lower bound."""
     pk = Case.from_attrs(ds.attrs).packing
     sign = -1 if side == "left" else 1
     w = WIDTH_WINDOW

@@ -66,6 +66,13 @@ def check_outputs(config: dict) -> list[str]:
         pd.read_csv(layout.collapse("csv"))
     except (OSError, KeyError, ValueError) as err:
         problems.append(f"{collapse_path}: {err}")
+    penetration_path = Path(layout.penetration("json"))
+    try:
+        if not json.loads(penetration_path.read_text())["cases"]:
+            problems.append(f"{penetration_path}: no pressure case")
+        pd.read_csv(layout.penetration("csv"))
+    except (OSError, KeyError, ValueError) as err:
+        problems.append(f"{penetration_path}: {err}")
     findings_path = Path(layout.findings("json"))
     try:
         rows = json.loads(findings_path.read_text())

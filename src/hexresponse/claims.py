@@ -379,8 +379,9 @@ def peak_width_growth(penetration: dict) -> Finding:
     return Finding("beyond the paper: the width of the peak against depth",
                    "second moment of G above a linear background within 3 grains of the left direction",
                    "; ".join(parts) or "-", "pressure cases", verdict,
-                   f"the widest is {widest:.2f} grains: " + ("the peak stays about one grain wide while it fades"
-                                                              if widest <= ONE_GRAIN_WIDE else "the peak spreads"))
+                   "" if not parts else f"the widest is {widest:.2f} grains: "
+                   + ("the peak stays about one grain wide while it fades" if widest <= ONE_GRAIN_WIDE
+                      else "the peak spreads"))
 
 
 def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
