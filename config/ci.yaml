@@ -40,3 +40,4 @@ figures:
   fig3: {p1: 2, F: 1, right_wall: rigid}
   fig4: {p: 1, F_over_p: [5, 10], profile_F_over_p: 10, layers: [1, 2, 4, 5]}
   fig6: {N: 8, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}
+  fig8: {N: 6, p2: 1, F_over_p2: 10, p1_over_p2: [1]}

@@ -59,3 +59,4 @@ figures:
   fig3: {p1: 2, F: 1, right_wall: rigid}
   fig4: {p: 1, F_over_p: [5, 10, 15], profile_F_over_p: 10, layers: [2, 5, 10, 15], right_wall: rigid}
   fig6: {N: 20, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}
+  fig8: {N: 20, p2: 1, F_over_p2: 10, p1_over_p2: [1]}   # config/extended.yaml adds 0.75 and 2

@@ -5,7 +5,7 @@ from pathlib import Path
 import pytest
 
 from hexresponse import figures
-from hexresponse.figure_registry import REGISTRY
+from hexresponse.figure_registry import ANALYSES, REGISTRY
 from hexresponse.geometry import Packing, layer_at
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -15,9 +15,10 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_every_entry_has_its_function_and_caption(entry):
     draw = getattr(figures, entry.name)
     names = set(inspect.signature(draw).parameters)
-    expected = {"stem"} | {k for k, on in (("responses", entry.responses), ("state", entry.state),
-                                           ("collapse", entry.collapse)) if on}
+    expected = {"stem", *entry.analyses} | {k for k, on in (("responses", entry.responses), ("state", entry.state))
+                                            if on}
     assert expected <= names
+    assert set(entry.analyses) <= set(ANALYSES)
     assert (ROOT / "workflow" / "report" / f"{entry.name}.rst").exists()
 
 

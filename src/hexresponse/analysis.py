@@ -496,3 +496,67 @@ def penetration_table(result: dict) -> list[dict]:
                          "error": w["beta_err"], "chi2_dof": w["chi2_dof"], "aic": "", "preferred": "",
                          "converged": c["converged"]})
     return rows
+
+
+# --- beyond the paper: the distribution of contact forces P(f) ----------------------------------
+TAIL_FROM = 1.5      # f/<f> where the tail fit starts
+TRUST_SIGMAS = 3.0   # a bin is trusted while P > 3 standard errors
+
+
+def trusted_bins(P: np.ndarray, err: np.ndarray, f: np.ndarray, f_min: float = TAIL_FROM) -> np.ndarray:
+    """Bins from f_min up to (not past) the first one whose P is not TRUST_SIGMAS errors above 0:
+    beyond it the histogram is noise, and the fit must stop."""
+    ok = np.isfinite(P) & np.isfinite(err) & (err > 0) & (P > TRUST_SIGMAS * err)
+    use = np.zeros_like(ok)
+    for k in np.flatnonzero(f >= f_min):
+        if not ok[k]:
+            break
+        use[k] = True
+    return use
+
+
+def fit_force_tail(f: np.ndarray, P: np.ndarray, err: np.ndarray, f_min: float = TAIL_FROM) -> dict:
+    """P(f) = a exp(-c f^alpha) on the trusted tail (weighted least squares in P): alpha and c
+    with errors, chi^2/dof, the f range fitted and the smallest P trusted."""
+    use = trusted_bins(P, err, f, f_min)
+    out = {"n_bins": int(use.sum()), "f_min": float(f_min)}
+    if use.sum() < 5:
+        return {**out, "alpha": float("nan"), "alpha_err": float("nan"), "c": float("nan"), "c_err": float("nan"),
+                "chi2_dof": float("nan"), "f_max": float("nan"), "P_trusted_min": float("nan")}
+    x, y, s = f[use], P[use], err[use]
+    start, *_ = _wls(np.stack([np.ones_like(x), -x ** 2], axis=1), np.log(y), s / y)   # a Gaussian tail to begin
+
+    def residual(p):
+        return (np.exp(p[0] - p[1] * x ** p[2]) - y) / s
+
+    fit = scipy.optimize.least_squares(residual, [start[0], max(start[1], 1e-3), 2.0], method="trf",
+                                       bounds=([-np.inf, 0.0, 0.1], [np.inf, np.inf, 10.0]), x_scale="jac")
+    cov = np.linalg.pinv(fit.jac.T @ fit.jac)
+    chi2 = float(np.sum(fit.fun ** 2))
+    return {**out, "a": float(np.exp(fit.x[0])), "c": float(fit.x[1]), "c_err": float(np.sqrt(cov[1, 1])),
+            "alpha": float(fit.x[2]), "alpha_err": float(np.sqrt(cov[2, 2])), "chi2_dof": chi2 / (len(x) - 3),
+            "f_max": float(x.max()), "P_trusted_min": float(y.min())}
+
+
+def force_distribution(datasets: list[xr.Dataset]) -> dict:
+    """Per case (p1/p2) and contact class: the tail fit of P(f), and where the histogram stops being trustworthy."""
+    cases = []
+    for ds in sorted(datasets, key=lambda d: float(d.attrs["p1"]) / float(d.attrs["p2"])):
+        f = ds["f"].values
+        classes = {}
+        for name in ds["force_class"].values:
+            P, err = ds["P_f"].sel(force_class=name).values, ds["P_f_err"].sel(force_class=name).values
+            classes[str(name)] = fit_force_tail(f, P, err)
+        cases.append({"case": Case.from_attrs(ds.attrs).name, "converged": int(ds.attrs.get("converged", 1)),
+                      "p1_over_p2": float(ds.attrs["p1"]) / float(ds.attrs["p2"]), "classes": classes})
+    return {"cases": cases, "tail_from": TAIL_FROM, "trust_sigmas": TRUST_SIGMAS,
+            "method": "P(f/<f>) from the loaded chains' snapshots; P = a exp(-c f^alpha) fitted by weighted least "
+                      "squares on f/<f> >= 1.5, up to the first bin whose P is not 3 standard errors above 0"}
+
+
+def force_distribution_table(result: dict) -> list[dict]:
+    """Flat rows for force_distribution.csv: one per case and contact class."""
+    return [{"case": c["case"], "p1_over_p2": c["p1_over_p2"], "force_class": name, "alpha": v["alpha"],
+             "alpha_err": v["alpha_err"], "c": v["c"], "c_err": v["c_err"], "chi2_dof": v["chi2_dof"],
+             "f_fitted": f"{v['f_min']:g}-{v['f_max']:g}", "P_trusted_min": v["P_trusted_min"],
+             "converged": c["converged"]} for c in result["cases"] for name, v in c["classes"].items()]

@@ -384,9 +384,30 @@ def peak_width_growth(penetration: dict) -> Finding:
                       else "the peak spreads"))
 
 
+GAUSSIAN_TAIL = 2.0   # the force-network-ensemble literature's alpha in 2D
+
+
+def force_tail(force_distribution: dict) -> Finding:
+    """Beyond the paper: the bulk tail P(f) ~ exp(-c f^alpha) per stress ratio p1/p2, against
+    alpha ~ 2 reported for 2D force-network ensembles; anisotropy should broaden the tail (lower alpha)."""
+    parts, converged = [], True
+    for c in force_distribution["cases"]:
+        fit = c["classes"]["bulk"]
+        converged &= bool(c["converged"])
+        parts.append(f"p1/p2 = {c['p1_over_p2']:g}: α = {_pm(fit['alpha'], fit['alpha_err'], 2)}, "
+                     f"c = {_pm(fit['c'], fit['c_err'], 2)} (f/<f> {fit['f_min']:g}-{fit['f_max']:g}, "
+                     f"P down to {fit['P_trusted_min']:.1e})")
+    iso = min(force_distribution["cases"], key=lambda c: abs(np.log(c["p1_over_p2"])))["classes"]["bulk"]
+    z = (iso["alpha"] - GAUSSIAN_TAIL) / iso["alpha_err"] if iso["alpha_err"] > 0 else np.nan
+    verdict = "measured" + ("" if converged else " (unconverged inputs)")
+    return Finding("beyond the paper: the tail of the contact-force distribution", "bulk P(f/<f>) = a exp(-c f^α)",
+                   "; ".join(parts), "Fig 8 cases", verdict,
+                   f"isotropic α - 2 = {iso['alpha'] - GAUSSIAN_TAIL:.2f} ({z:.1f}σ)" if np.isfinite(z) else "")
+
+
 def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
              profile_F_over_p: float, width: tuple[xr.Dataset, xr.Dataset] | None = None,
-             penetration: dict | None = None) -> list[dict]:
+             penetration: dict | None = None, force_distribution: dict | None = None) -> list[dict]:
     """Every row of the findings page, in the paper's order."""
     used = [ds for ds in fig3 if int(ds.attrs["N"]) in collapse["N"]]
     largest = max(used, key=lambda d: int(d.attrs["N"]))
@@ -397,6 +418,8 @@ def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Datas
             width_independent(*(width or (None, None))), peaks_penetrate_deeper(fig4), load_to_the_boundary(fig6)]
     if penetration is not None:
         rows += [penetration_length(penetration), peak_width_growth(penetration)]
+    if force_distribution is not None:
+        rows.append(force_tail(force_distribution))
     return [asdict(r) for r in rows]
 
 

@@ -90,7 +90,7 @@ properties:
         additionalProperties: false
   figures:
     type: object
-    required: [fig1, fig3, fig4, fig6]
+    required: [fig1, fig3, fig4, fig6, fig8]
     additionalProperties: false
     properties:
       fig1:
@@ -128,6 +128,16 @@ properties:
           profile_F_over_p: {type: number, exclusiveMinimum: 0, description: the ratio of Fig 4a}
           layers: {type: array, items: {type: integer, minimum: 1}, minItems: 1, description: the depths i of Fig 4a}
           right_wall: {type: string, enum: [rigid, piston]}
+        additionalProperties: false
+      fig8:
+        type: object
+        description: the contact-force distribution P(f), one rigid-wall pressure case per ratio p1/p2 at one N
+        required: [N, p2, F_over_p2, p1_over_p2]
+        properties:
+          N: {type: integer, minimum: 1}
+          p2: {type: number, exclusiveMinimum: 0}
+          F_over_p2: {type: number, exclusiveMinimum: 0}
+          p1_over_p2: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, description: "p1/p2 >= 1/sqrt3, or the top row's end grains cannot balance"}
         additionalProperties: false
       fig6:
         type: object

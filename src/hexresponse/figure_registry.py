@@ -4,6 +4,7 @@ The figure rules are generated from this registry (workflow/rules/figures.smk), 
 figure job calls `hexresponse.figures.<name>` with the inputs an entry names, and the
 output checker expects one PDF and one PNG per entry. Adding a figure is one entry here,
 one function of that name in `figures`, and its caption in workflow/report/<name>.rst.
+ANALYSES names the analysis results a figure may read; each is a rule with a json output.
 This module imports nothing heavy, so the workflow can read it at parse time.
 """
 from __future__ import annotations
@@ -12,6 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 FORMATS = ("pdf", "png")
+ANALYSES = ("collapse", "penetration", "force_distribution")
 
 
 def _no_params(config: dict) -> dict:
@@ -21,15 +23,14 @@ def _no_params(config: dict) -> dict:
 @dataclass(frozen=True)
 class FigureEntry:
     """One figure: `responses` names the figure group (grid.figure_groups) whose response
-    datasets it draws, `state`, `collapse` and `penetration` whether it reads the Fig 1 state,
-    the collapse result or the peaks' penetration result, and `params` picks its settings
-    from the config."""
+    datasets it draws, `state` whether it reads the Fig 1 state, `analyses` the JSON results it
+    reads (each the rule of that name: collapse, penetration, force_distribution), and `params`
+    picks its settings from the config."""
 
     name: str
     responses: str | None = None
     state: bool = False
-    collapse: bool = False
-    penetration: bool = False
+    analyses: tuple[str, ...] = ()
     params: Callable[[dict], dict] = field(default=_no_params, compare=False)
 
 
@@ -38,12 +39,13 @@ REGISTRY = (
     FigureEntry("fig2_grain_forces"),
     FigureEntry("fig3a_interior_scaling", responses="fig3",
                 params=lambda config: {"depths": config["analysis"]["interior_depths"]}),
-    FigureEntry("fig3b_edge_collapse", responses="fig3", collapse=True),
+    FigureEntry("fig3b_edge_collapse", responses="fig3", analyses=("collapse",)),
     FigureEntry("fig4a_profiles", responses="fig4a",
                 params=lambda config: {"layers": config["figures"]["fig4"]["layers"]}),
     FigureEntry("fig4b_lattice_direction", responses="fig4b"),
-    FigureEntry("fig5_thermodynamic_limit", responses="fig3", collapse=True),
+    FigureEntry("fig5_thermodynamic_limit", responses="fig3", analyses=("collapse",)),
     FigureEntry("fig6_boundary_conditions", responses="fig6"),
-    FigureEntry("fig7_penetration", penetration=True),
+    FigureEntry("fig7_penetration", analyses=("penetration",)),
+    FigureEntry("fig8_force_distribution", responses="fig8", analyses=("force_distribution",)),
 )
 FIGURES = {entry.name: entry for entry in REGISTRY}

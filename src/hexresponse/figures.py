@@ -342,6 +342,45 @@ def fig7_penetration(penetration: dict, stem) -> None:
     save(fig, stem)
 
 
+# --- Fig 8 -----------------------------------------------------------------------------
+def _force_panel(ax, ds: xr.Dataset, name: str, fit: dict, color, label: str) -> None:
+    f = ds["f"].values
+    P, err = ds["P_f"].sel(force_class=name).values, ds["P_f_err"].sel(force_class=name).values
+    style, label = _style(ds, label, color)
+    shown = np.isfinite(P) & (P > 0)
+    ax.errorbar(f[shown], P[shown], yerr=err[shown], **{**style, "ms": 2.5, "ls": "none"}, label=label)
+    if np.isfinite(fit["alpha"]):
+        x = np.linspace(fit["f_min"], fit["f_max"], 50)
+        ax.plot(x, fit["a"] * np.exp(-fit["c"] * x ** fit["alpha"]), color=color, lw=1,
+                label=f"α = {fit['alpha']:.2f} ± {fit['alpha_err']:.2f}")
+
+
+def fig8_force_distribution(responses: list[xr.Dataset], force_distribution: dict, stem) -> None:
+    """(a) P(f/<f>) in the bulk on a log axis for each p1/p2, with the tail fits a exp(-c f^alpha)
+    over the trusted bins; (b) the isotropic case's contact classes: near the load and by orientation."""
+    fits = {c["case"]: c["classes"] for c in force_distribution["cases"]}
+    responses = sorted(responses, key=lambda d: float(d.attrs["p1"]) / float(d.attrs["p2"]))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.6, 3.5), sharey=True)
+    for ds, color in zip(responses, _colours(len(responses))):
+        ratio = float(ds.attrs["p1"]) / float(ds.attrs["p2"])
+        _force_panel(ax, ds, "bulk", fits[Case.from_attrs(ds.attrs).name]["bulk"], color, f"$p_1/p_2$ = {ratio:g}")
+    iso = min(responses, key=lambda d: abs(np.log(float(d.attrs["p1"]) / float(d.attrs["p2"]))))
+    classes = ("near_load", "bulk_horizontal", "bulk_down_left", "bulk_down_right")
+    for name, color in zip(classes, ("C3", "C0", "C1", "C2")):
+        _force_panel(bx, iso, name, fits[Case.from_attrs(iso.attrs).name][name], color, name.replace("_", " "))
+    for axis in (ax, bx):
+        axis.set_yscale("log")
+        axis.set_xlabel("f / <f>")
+        axis.legend(fontsize=6)
+    ax.set_ylabel("P(f / <f>)")
+    ax.set_title("(a) bulk, per stress ratio", fontsize=8)
+    bx.set_title(f"(b) contact classes, $p_1/p_2$ = {float(iso.attrs['p1']) / float(iso.attrs['p2']):g}", fontsize=8)
+    fig.suptitle(f"Fig. 8: contact-force distribution, N = {int(responses[0].attrs['N'])}, "
+                 f"F/$p_2$ = {float(responses[0].attrs['F']) / float(responses[0].attrs['p2']):g}")
+    fig.tight_layout()
+    save(fig, stem)
+
+
 def geometry_sketch(packing: Packing, stem) -> None:
     """docs/ drawing: grain labels (i, j), contacts, walls and F1..F6 on one bulk grain."""
     pk = packing

@@ -151,3 +151,45 @@ class ForceSystem:
             out[first, 2] = self.loads.p1
             out[last, 3] = f[self.wall_var(i)] if self.n_wall else self.loads.p1
         return out
+
+
+# --- classes of contacts for the distribution of contact forces P(f) --------------------------
+FORCE_CLASSES = ("bulk", "near_load", "bulk_horizontal", "bulk_down_left", "bulk_down_right")
+FORCE_BIN_WIDTH = 0.1   # in units of the class's mean force
+FORCE_BINS = 60         # f/<f> in [0, 6), and one overflow bin beyond
+BULK_MARGIN = 3         # grains from the walls, the top, the floor and (N/4 at least) the load
+NEAR_LOAD = 3.0         # grain diameters from the loaded grain
+
+
+def force_classes(packing: Packing) -> np.ndarray:
+    """(len(FORCE_CLASSES), n_contacts) bool: which grain-grain contacts each class holds.
+
+    bulk: both grains at least BULK_MARGIN grains from the walls, the top and the floor, and
+    more than max(BULK_MARGIN, N/4) diameters from the loaded grain; near_load: both grains
+    within NEAR_LOAD diameters of it; the bulk again by orientation: horizontal, and the two
+    diagonals, seen from the upper grain (down-left and down-right)."""
+    a, b = packing.contacts.T
+    layer, column = packing.layer_of, packing.column_of
+    row_length = packing.row_lengths[layer]
+    inside = ((layer >= BULK_MARGIN) & (layer <= packing.N - BULK_MARGIN) & (column >= BULK_MARGIN)
+              & (column <= row_length - 1 - BULK_MARGIN))
+    distance = np.hypot(packing.X - packing.X0, packing.y)
+    far = distance > max(BULK_MARGIN, packing.N / 4)
+    near = distance <= NEAR_LOAD
+    bulk = inside[a] & inside[b] & far[a] & far[b]
+    dX = packing.X[b] - packing.X[a]
+    horizontal = layer[a] == layer[b]
+    return np.stack([bulk, near[a] & near[b], bulk & horizontal, bulk & ~horizontal & (dX < 0),
+                     bulk & ~horizontal & (dX > 0)])
+
+
+def force_histogram(f: np.ndarray, classes: np.ndarray, counts: np.ndarray) -> None:
+    """Add one state's normal contact forces f (n_contacts,) to counts (n_classes, FORCE_BINS + 1),
+    each class normalised by its own mean in this state; the last bin counts f/<f> >= 6."""
+    for k in range(classes.shape[0]):
+        values = f[classes[k]]
+        mean = values.mean() if values.size else 0.0
+        if mean <= 0:
+            continue
+        bins = np.minimum((values / (mean * FORCE_BIN_WIDTH)).astype(np.int64), FORCE_BINS)
+        counts[k] += np.bincount(bins, minlength=FORCE_BINS + 1)

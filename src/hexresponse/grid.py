@@ -245,7 +245,7 @@ def _close(a: float, b: float) -> bool:
 def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
     """Which cases each group of figures needs, by name; ConfigError if the config lacks them.
     fig3: the p2 = 0 cases of Fig 3 and the collapse; fig4a and fig4b: the pressure cases;
-    fig6: both right walls. All at P = 2N + 1."""
+    fig6: both right walls; fig8: the P(f) cases, one per p1/p2. All at P = 2N + 1."""
     f3, f4 = figures["fig3"], figures["fig4"]
     standard = [r for r in runs if r.case.P == 2 * r.case.N + 1]   # other widths are for the width check
     fig3 = [r.name for r in standard if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
@@ -263,7 +263,22 @@ def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
     if not fig4b:
         raise ConfigError(f"figure fig4b needs cases with p1 = p2 = {f4['p']} and F/p in {f4['F_over_p']}; "
                           "the config has none")
-    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b, "fig6": _fig6_group(runs, figures["fig6"])}
+    return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b, "fig6": _fig6_group(runs, figures["fig6"]),
+            "fig8": _fig8_group(standard, figures["fig8"])}
+
+
+def _fig8_group(runs: list[Run], f8: dict) -> list[str]:
+    """Fig 8: one rigid-wall pressure case per ratio p1/p2, at one N, p2 and F/p2."""
+    names = []
+    for ratio in f8["p1_over_p2"]:
+        p1, p2, F = ratio * f8["p2"], f8["p2"], f8["F_over_p2"] * f8["p2"]
+        match = [r.name for r in runs if r.case.N == f8["N"] and r.case.right_wall == "rigid"
+                 and _close(r.case.p1, p1) and _close(r.case.p2, p2) and _close(r.case.F, F)]
+        if not match:
+            raise ConfigError(f"figure fig8 needs the case {{N: {f8['N']}, p1: {p1:g}, p2: {p2:g}, F: {F:g}}} "
+                              f"(p1/p2 = {ratio:g}); the config lacks it")
+        names.append(match[0])
+    return names
 
 
 def _fig6_group(runs: list[Run], f6: dict) -> list[str]:

@@ -83,6 +83,10 @@ class Layout:
         """The decay length and width of the lattice-direction peaks under pressure."""
         return self._path("analysis", f"penetration.{ext}")
 
+    def force_distribution(self, ext: str) -> str:
+        """Tail fits of the contact-force distribution P(f), per case and contact class."""
+        return self._path("analysis", f"force_distribution.{ext}")
+
     def findings(self, ext: str) -> str:
         """The paper's claims with numbers and verdicts (md: the page, json: the rows)."""
         return self._path("analysis", f"findings.{ext}")

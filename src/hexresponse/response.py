@@ -17,6 +17,7 @@ import xarray as xr
 
 from .case import Case
 from .exact import exact_response
+from .forces import FORCE_BIN_WIDTH, FORCE_BINS, FORCE_CLASSES
 from .io import provenance, response_dataset
 from .samplers import ChainResult, run_chain
 from .statistics import ESS_LIMIT, RHAT_LIMIT, Convergence, converged, summarise
@@ -35,18 +36,25 @@ def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage:
     """One chain: batch means of W on the (i, j) grid, its last state, and how they were made."""
     pk = case.packing
     seq = case.seed_sequence(seed, chain, stage)
+    counts = result.force_counts if result.force_counts is not None else np.zeros((len(FORCE_CLASSES), FORCE_BINS + 1),
+                                                                                  np.int64)
     ds = xr.Dataset(
         {"W_batch": (("batch", "i", "j"), pk.to_grid(result.batch_means)),
          "W_var": (("i", "j"), pk.to_grid(result.W_var)),
-         "state": ("variable", result.state)},
-        coords={"batch": np.arange(result.batch_means.shape[0]), "i": np.arange(pk.N + 1), "j": np.arange(pk.P)},
+         "state": ("variable", result.state),
+         "force_counts": (("force_class", "force_bin"), counts,
+                          {"long_name": "snapshots' contact forces f/<f> per class, counted per bin "
+                                        f"(width {FORCE_BIN_WIDTH}, the last bin open)", "units": "1"})},
+        coords={"batch": np.arange(result.batch_means.shape[0]), "i": np.arange(pk.N + 1), "j": np.arange(pk.P),
+                "force_class": list(FORCE_CLASSES), "force_bin": np.arange(FORCE_BINS + 1)},
         attrs={**case.as_dict(), "sampler": result.sampler, "sweeps": result.sweeps, "burn_in": result.burn_in,
                "batch_size": result.batch_size, "seed": int(seed), "chain": int(chain),
                "seed_entropy": json.dumps([int(v) for v in seq.entropy]),
                "seed_spawn_key": json.dumps(list(seq.spawn_key)), "acceptance": result.acceptance,
                "lateral_rejection": result.lateral_rejected / max(result.accepted + result.rejected, 1),
                "wall_seconds": result.wall_seconds, "cpu_seconds": result.cpu_seconds,
-               "max_drift": result.max_drift, "stage": int(stage), **result.extra, **(attrs or {})})
+               "max_drift": result.max_drift, "stage": int(stage), "force_snapshots": int(result.force_snapshots),
+               **result.extra, **(attrs or {})})
     return ds
 
 
@@ -180,8 +188,13 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.D
     m = (n1 * m1 + n2 * m2) / (n1 + n2)
     W_var = (n1 * (production["W_var"] + m1 ** 2) + n2 * (extension["W_var"] + m2 ** 2)) / (n1 + n2) - m ** 2
     batches = xr.concat([production["W_batch"], extension["W_batch"]], dim="batch")
-    joined = xr.Dataset({"W_batch": batches.assign_coords(batch=np.arange(batches.sizes["batch"])),
-                         "W_var": W_var.clip(min=0.0), "state": extension["state"]}, attrs=dict(production.attrs))
+    data = {"W_batch": batches.assign_coords(batch=np.arange(batches.sizes["batch"])),
+            "W_var": W_var.clip(min=0.0), "state": extension["state"]}
+    if "force_counts" in production and "force_counts" in extension:
+        data["force_counts"] = production["force_counts"] + extension["force_counts"]
+    joined = xr.Dataset(data, attrs=dict(production.attrs))
+    joined.attrs["force_snapshots"] = (int(production.attrs.get("force_snapshots", 0))
+                                       + int(extension.attrs.get("force_snapshots", 0)))
     joined.attrs.update(sweeps=n1 + n2, cpu_seconds=float(production.attrs["cpu_seconds"])
                         + float(extension.attrs["cpu_seconds"]), extension_sweeps=n2,
                         cap_hit=int(int(production.attrs.get("cap_hit", 0)) or int(extension.attrs.get("cap_hit", 0))))
@@ -196,6 +209,33 @@ def _stack(chains: list[xr.Dataset], case: Case):
     if len(sizes) != 1:
         raise ValueError(f"{case.describe()}: chains have different batch sizes {sorted(sizes)}")
     return summarise(batch_means, W_var, sizes.pop())
+
+
+def force_distribution(chains: list[xr.Dataset]) -> xr.Dataset:
+    """P(f/<f>) per contact class, as a density, from the loaded chains' snapshot counts: the
+    mean of the chains' densities, with the standard error of that mean from their spread.
+    Chains written before the counts existed give an empty (all-NaN) distribution."""
+    edges = FORCE_BIN_WIDTH * np.arange(FORCE_BINS + 1)
+    coords = {"force_class": list(FORCE_CLASSES), "f": ("f", edges[:-1] + FORCE_BIN_WIDTH / 2,
+                                                        {"long_name": "bin centre of f/<f>", "units": "1"})}
+    attrs = {"long_name": "density P(f/<f>) of the normal contact forces, per class", "units": "1"}
+    err_attrs = {"long_name": "standard error of P_f", "units": "1"}
+    if not all("force_counts" in ds for ds in chains):
+        empty = np.full((len(FORCE_CLASSES), FORCE_BINS), np.nan)
+        dims = ("force_class", "f")
+        return xr.Dataset({"P_f": (dims, empty, attrs), "P_f_err": (dims, empty, err_attrs)}, coords=coords)
+    counts = np.stack([ds["force_counts"].values for ds in chains]).astype(float)   # (C, class, bin + 1)
+    totals = counts.sum(axis=2, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        density = np.where(totals > 0, counts / totals / FORCE_BIN_WIDTH, np.nan)[:, :, :FORCE_BINS]
+    P = np.nanmean(density, axis=0)
+    err = (np.nanstd(density, axis=0, ddof=1) / np.sqrt(len(chains)) if len(chains) > 1
+           else np.full_like(P, np.nan))
+    return xr.Dataset({"P_f": (("force_class", "f"), P, attrs),
+                       "P_f_err": (("force_class", "f"), err, err_attrs),
+                       "P_f_overflow": ("force_class", np.nanmean(counts[:, :, -1] / totals[:, :, 0], axis=0),
+                                        {"long_name": f"fraction of f/<f> >= {edges[-1]:g}", "units": "1"})},
+                      coords=coords, attrs={})
 
 
 def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset] | None = None,
@@ -238,6 +278,7 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
     ds = response_dataset(case, s.mean, s.err, W0, W0_err, attrs,
                           extra_vars={"rhat": s.rhat, "ess": s.ess, "ess_bulk": s.ess_bulk, "ess_tail": s.ess_tail,
                                       "tau": s.tau})
+    ds = ds.merge(force_distribution(loaded))
     target = target or PrecisionTarget()
     G, G_err = case.packing.from_grid(ds.G.values), case.packing.from_grid(ds.G_err.values)
     met, worst = target.check(G, G_err)

@@ -37,6 +37,23 @@ rule penetration:
         "../scripts/penetration.py"
 
 
+# The distribution of contact forces P(f) and its tail (Fig 8's cases).
+rule force_distribution:
+    input:
+        group_responses("fig8"),
+    output:
+        json=LAYOUT.force_distribution("json"),
+        csv=LAYOUT.force_distribution("csv"),
+    params:
+        code=code_of("analysis"),
+    log:
+        LAYOUT.log("analysis", "force_distribution"),
+    benchmark:
+        LAYOUT.benchmark("analysis", "force_distribution")
+    script:
+        "../scripts/force_distribution.py"
+
+
 # The paper's claims, one row each with its number, error, case and verdict (hexresponse.claims).
 rule findings:
     input:
@@ -46,6 +63,7 @@ rule findings:
         width=group_responses("width"),
         collapse=rules.collapse.output.json,
         penetration=rules.penetration.output.json,
+        force_distribution=rules.force_distribution.output.json,
     output:
         md=LAYOUT.findings("md"),
         json=LAYOUT.findings("json"),

@@ -11,10 +11,8 @@ def figure_inputs(entry):
             named["responses"] = group_responses(entry.responses)
         if entry.state:
             named["state"] = rules.sample_state.output[0]
-        if entry.collapse:
-            named["collapse"] = rules.collapse.output.json
-        if entry.penetration:
-            named["penetration"] = rules.penetration.output.json
+        for name in entry.analyses:
+            named[name] = getattr(rules, name).output.json
         return named
 
     return inputs
@@ -34,6 +32,7 @@ for entry in REGISTRY:
             name=entry.name,
             settings=entry.params(config),
             code=code_of("figures", "analysis"),
+            analyses=list(entry.analyses),
         log:
             LAYOUT.log("figures", entry.name),
         benchmark:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..case import Case
+from ..forces import FORCE_BINS, force_classes, force_histogram
 from .base import Engine, SamplerError, seed_kernel_rng
 from .hitandrun import HitAndRunEngine
 from .metropolis import MetropolisEngine
@@ -44,6 +45,8 @@ class ChainResult:
     max_drift: float
     state: np.ndarray | None = None  # the last state, as a full force vector
     extra: dict = field(default_factory=dict)
+    force_counts: np.ndarray | None = None   # (n_classes, FORCE_BINS + 1) histogram of f/<f>, production sweeps
+    force_snapshots: int = 0                 # states it holds, one per kernel call
 
     @property
     def acceptance(self) -> float:
@@ -123,11 +126,19 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
         engine.sweep(step, 0, batch_sum[:1], sum_sq)
         done += step
         progress.update(done)
+    # P(f): one snapshot of the contact forces after every production kernel call. The calls
+    # fall where the chunk puts them, which depends on the case only, so this is reproducible.
+    classes = force_classes(case.packing)
+    n_contacts = classes.shape[1]
+    force_counts = np.zeros((classes.shape[0], FORCE_BINS + 1), dtype=np.int64)
+    snapshots = 0
     for b in range(n_batches):
         left = batch_size
         while left:
             step = min(chunk, left)
             engine.sweep(step, step, batch_sum[b:b + 1], sum_sq)
+            force_histogram(engine.state()[:n_contacts], classes, force_counts)
+            snapshots += 1
             left -= step
             done += step
             progress.update(done)
@@ -140,4 +151,4 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
                        wall, cpu, engine.max_drift, engine.state(),
                        {"setup_cpu_seconds": setup_seconds, "work_per_sweep": int(engine.work_per_sweep),
-                        **engine.extra})
+                        **engine.extra}, force_counts, snapshots)
