@@ -394,11 +394,14 @@ def force_tail(force_distribution: dict) -> Finding:
     for c in force_distribution["cases"]:
         fit = c["classes"]["bulk"]
         converged &= bool(c["converged"])
+        if not np.isfinite(fit["alpha"]):
+            parts.append(f"p1/p2 = {c['p1_over_p2']:g}: too few trusted bins ({fit['n_bins']}) to fit")
+            continue
         parts.append(f"p1/p2 = {c['p1_over_p2']:g}: α = {_pm(fit['alpha'], fit['alpha_err'], 2)}, "
                      f"c = {_pm(fit['c'], fit['c_err'], 2)} (f/<f> {fit['f_min']:g}-{fit['f_max']:g}, "
                      f"P down to {fit['P_trusted_min']:.1e})")
     iso = min(force_distribution["cases"], key=lambda c: abs(np.log(c["p1_over_p2"])))["classes"]["bulk"]
-    z = (iso["alpha"] - GAUSSIAN_TAIL) / iso["alpha_err"] if iso["alpha_err"] > 0 else np.nan
+    z = (iso["alpha"] - GAUSSIAN_TAIL) / iso["alpha_err"] if iso["alpha_err"] > 0 else np.nan  # NaN: no fit
     verdict = "measured" + ("" if converged else " (unconverged inputs)")
     return Finding("beyond the paper: the tail of the contact-force distribution", "bulk P(f/<f>) = a exp(-c f^α)",
                    "; ".join(parts), "Fig 8 cases", verdict,
