@@ -3,10 +3,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from hexresponse.analysis import fit_force_tail, trusted_bins
+from hexresponse.analysis import fit_force_tail, force_source, trusted_bins
 from hexresponse.case import Case
 from hexresponse.forces import FORCE_BIN_WIDTH, FORCE_BINS, FORCE_CLASSES, force_classes, force_histogram
-from hexresponse.response import force_distribution, join_extension, sample_chain
+from hexresponse.response import force_distribution, join_extension, merge_chains, sample_chain
 
 EDGES = FORCE_BIN_WIDTH * np.arange(FORCE_BINS + 1)
 CENTRES = EDGES[:-1] + FORCE_BIN_WIDTH / 2
@@ -69,3 +69,15 @@ def test_chains_count_reproducibly_and_extensions_add_up():
     joined = join_extension(one, two)
     assert np.array_equal(joined.force_counts.values, 2 * one.force_counts.values)
     assert joined.attrs["force_snapshots"] == 2 * one.attrs["force_snapshots"]
+
+
+def test_under_pressure_the_bulk_comes_from_the_baseline_chains():
+    case = Case.build(6, 1.0, 1.0, 3.0)
+    loaded = [sample_chain(case, "hitandrun", 128, 32, 32, 5, c) for c in range(2)]
+    unloaded = [sample_chain(case.unloaded(), "hitandrun", 128, 32, 32, 5, c) for c in range(2)]
+    ds = merge_chains(case, loaded, unloaded, warn=False)
+    assert {"P_f", "P_f0", "P_f0_err"} <= set(ds.variables)
+    assert force_source(ds, "bulk") == "P_f0" and force_source(ds, "near_load") == "P_f"
+    p2_zero = Case.build(6, 2.0, 0.0, 1.0)
+    ds = merge_chains(p2_zero, [sample_chain(p2_zero, "metropolis", 128, 32, 32, 5, c) for c in range(2)], warn=False)
+    assert "P_f0" not in ds and force_source(ds, "bulk") == "P_f"

@@ -538,6 +538,13 @@ def fit_force_tail(f: np.ndarray, P: np.ndarray, err: np.ndarray, f_min: float =
             "f_max": float(x.max()), "P_trusted_min": float(y.min())}
 
 
+def force_source(ds: xr.Dataset, name: str) -> str:
+    """Which chains a class's P(f) comes from: the bulk classes from the baseline (F = 0) where
+    there is one, since the overload's peaks run through the loaded packing's bulk; the
+    contacts near the load from the loaded chains."""
+    return "P_f0" if name != "near_load" and "P_f0" in ds else "P_f"
+
+
 def force_distribution(datasets: list[xr.Dataset]) -> dict:
     """Per case (p1/p2) and contact class: the tail fit of P(f), and where the histogram stops being trustworthy."""
     cases = []
@@ -545,13 +552,16 @@ def force_distribution(datasets: list[xr.Dataset]) -> dict:
         f = ds["f"].values
         classes = {}
         for name in ds["force_class"].values:
-            P, err = ds["P_f"].sel(force_class=name).values, ds["P_f_err"].sel(force_class=name).values
-            classes[str(name)] = fit_force_tail(f, P, err)
+            source = force_source(ds, str(name))
+            P, err = ds[source].sel(force_class=name).values, ds[f"{source}_err"].sel(force_class=name).values
+            classes[str(name)] = {**fit_force_tail(f, P, err),
+                                  "chains": "baseline (F = 0)" if source == "P_f0" else "loaded"}
         cases.append({"case": Case.from_attrs(ds.attrs).name, "converged": int(ds.attrs.get("converged", 1)),
                       "p1_over_p2": float(ds.attrs["p1"]) / float(ds.attrs["p2"]), "classes": classes})
     return {"cases": cases, "tail_from": TAIL_FROM, "trust_sigmas": TRUST_SIGMAS,
-            "method": "P(f/<f>) from the loaded chains' snapshots; P = a exp(-c f^alpha) fitted by weighted least "
-                      "squares on f/<f> >= 1.5, up to the first bin whose P is not 3 standard errors above 0"}
+            "method": "P(f/<f>) from the chains' snapshots (the bulk from the baseline's, near the load from the "
+                      "loaded ones); P = a exp(-c f^alpha) fitted by weighted least squares on f/<f> >= 1.5, up to "
+                      "the first bin whose P is not 3 standard errors above 0"}
 
 
 def force_distribution_table(result: dict) -> list[dict]:
@@ -559,4 +569,5 @@ def force_distribution_table(result: dict) -> list[dict]:
     return [{"case": c["case"], "p1_over_p2": c["p1_over_p2"], "force_class": name, "alpha": v["alpha"],
              "alpha_err": v["alpha_err"], "c": v["c"], "c_err": v["c_err"], "chi2_dof": v["chi2_dof"],
              "f_fitted": f"{v['f_min']:g}-{v['f_max']:g}", "P_trusted_min": v["P_trusted_min"],
-             "converged": c["converged"]} for c in result["cases"] for name, v in c["classes"].items()]
+             "chains": v["chains"], "converged": c["converged"]}
+            for c in result["cases"] for name, v in c["classes"].items()]

@@ -19,7 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series, interior_profile  # noqa: E402
+from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series, force_source, interior_profile  # noqa: E402
 from .case import Case  # noqa: E402
 from .geometry import SQRT3, Packing, layer_at  # noqa: E402
 from .io import atomic_file  # noqa: E402
@@ -345,7 +345,8 @@ def fig7_penetration(penetration: dict, stem) -> None:
 # --- Fig 8 -----------------------------------------------------------------------------
 def _force_panel(ax, ds: xr.Dataset, name: str, fit: dict, color, label: str) -> None:
     f = ds["f"].values
-    P, err = ds["P_f"].sel(force_class=name).values, ds["P_f_err"].sel(force_class=name).values
+    source = force_source(ds, name)
+    P, err = ds[source].sel(force_class=name).values, ds[f"{source}_err"].sel(force_class=name).values
     style, label = _style(ds, label, color)
     shown = np.isfinite(P) & (P > 0)
     ax.errorbar(f[shown], P[shown], yerr=err[shown], **{**style, "ms": 2.5, "ls": "none"}, label=label)
@@ -356,8 +357,9 @@ def _force_panel(ax, ds: xr.Dataset, name: str, fit: dict, color, label: str) ->
 
 
 def fig8_force_distribution(responses: list[xr.Dataset], force_distribution: dict, stem) -> None:
-    """(a) P(f/<f>) in the bulk on a log axis for each p1/p2, with the tail fits a exp(-c f^alpha)
-    over the trusted bins; (b) the isotropic case's contact classes: near the load and by orientation."""
+    """(a) P(f/<f>) in the bulk (from the baseline chains) on a log axis for each p1/p2, with the
+    tail fits a exp(-c f^alpha) over the trusted bins; (b) the isotropic case's contact classes:
+    near the load (loaded chains) and the bulk by orientation (baseline)."""
     fits = {c["case"]: c["classes"] for c in force_distribution["cases"]}
     responses = sorted(responses, key=lambda d: float(d.attrs["p1"]) / float(d.attrs["p2"]))
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.6, 3.5), sharey=True)
@@ -373,7 +375,7 @@ def fig8_force_distribution(responses: list[xr.Dataset], force_distribution: dic
         axis.set_xlabel("f / <f>")
         axis.legend(fontsize=6)
     ax.set_ylabel("P(f / <f>)")
-    ax.set_title("(a) bulk, per stress ratio", fontsize=8)
+    ax.set_title("(a) bulk (baseline F = 0 chains), per stress ratio", fontsize=8)
     bx.set_title(f"(b) contact classes, $p_1/p_2$ = {float(iso.attrs['p1']) / float(iso.attrs['p2']):g}", fontsize=8)
     fig.suptitle(f"Fig. 8: contact-force distribution, N = {int(responses[0].attrs['N'])}, "
                  f"F/$p_2$ = {float(responses[0].attrs['F']) / float(responses[0].attrs['p2']):g}")

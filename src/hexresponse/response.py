@@ -226,14 +226,17 @@ def force_distribution(chains: list[xr.Dataset]) -> xr.Dataset:
         return xr.Dataset({"P_f": (dims, empty, attrs), "P_f_err": (dims, empty, err_attrs)}, coords=coords)
     counts = np.stack([ds["force_counts"].values for ds in chains]).astype(float)   # (C, class, bin + 1)
     totals = counts.sum(axis=2, keepdims=True)
-    with np.errstate(invalid="ignore", divide="ignore"):
+    # a class with no contact (a small packing has no bulk) is NaN throughout, silently
+    with np.errstate(invalid="ignore", divide="ignore"), warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
         density = np.where(totals > 0, counts / totals / FORCE_BIN_WIDTH, np.nan)[:, :, :FORCE_BINS]
-    P = np.nanmean(density, axis=0)
-    err = (np.nanstd(density, axis=0, ddof=1) / np.sqrt(len(chains)) if len(chains) > 1
-           else np.full_like(P, np.nan))
+        P = np.nanmean(density, axis=0)
+        err = (np.nanstd(density, axis=0, ddof=1) / np.sqrt(len(chains)) if len(chains) > 1
+               else np.full_like(P, np.nan))
+        overflow = np.nanmean(counts[:, :, -1] / totals[:, :, 0], axis=0)
     return xr.Dataset({"P_f": (("force_class", "f"), P, attrs),
                        "P_f_err": (("force_class", "f"), err, err_attrs),
-                       "P_f_overflow": ("force_class", np.nanmean(counts[:, :, -1] / totals[:, :, 0], axis=0),
+                       "P_f_overflow": ("force_class", overflow,
                                         {"long_name": f"fraction of f/<f> >= {edges[-1]:g}", "units": "1"})},
                       coords=coords, attrs={})
 
@@ -279,6 +282,9 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
                           extra_vars={"rhat": s.rhat, "ess": s.ess, "ess_bulk": s.ess_bulk, "ess_tail": s.ess_tail,
                                       "tau": s.tau})
     ds = ds.merge(force_distribution(loaded))
+    if case.p2 > 0:   # the baseline's: the bulk without the overload's peaks running through it
+        ds = ds.merge(force_distribution(unloaded).rename({"P_f": "P_f0", "P_f_err": "P_f0_err",
+                                                           "P_f_overflow": "P_f0_overflow"}))
     target = target or PrecisionTarget()
     G, G_err = case.packing.from_grid(ds.G.values), case.packing.from_grid(ds.G_err.values)
     met, worst = target.check(G, G_err)
