@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures findings test lint pytest ci-grid bench-hopsy
+.PHONY: install figures findings test lint pytest ci-grid bench-hopsy slurm-local
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -22,6 +22,10 @@ figures: $(STAMP)
 findings: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/extended.yaml
 	cp results/extended/analysis/findings.md docs/findings.md
+
+# the reduced grid through a real one-node SLURM cluster on this machine (root; opt-in)
+slurm-local: $(STAMP)
+	bash profiles/slurm-local/run.sh
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

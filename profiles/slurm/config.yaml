@@ -1,7 +1,7 @@
 # SLURM cluster: `snakemake --profile profiles/slurm` (needs snakemake-executor-plugin-slurm,
 # which environment-lock.txt installs). Set your account and partition below.
 #
-# The paper preset (error <= 0.01 on every G, <= 3% on the collapse values) is the one to run
+# The paper preset (error <= 0.005 on every G, <= 3% on the collapse values) is the one to run
 # here:  snakemake --profile profiles/slurm --config preset=paper
 # Every chain is its own job (pilot, then production), so the grid spreads over up to
 # 4 chains x 16 packings at once; the wall time is then about that of the longest chain
