@@ -380,7 +380,8 @@ def _peak_model(model: str, i: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 def fit_peak_decay(i: np.ndarray, G: np.ndarray, err: np.ndarray) -> dict:
     """Fit G(i) on a lattice direction by the three PEAK_MODELS (weighted least squares);
-    each with its parameters, errors, chi^2/dof and AIC, and the preferred model (lowest AIC)."""
+    each with its parameters, errors (scaled by the Birge ratio), chi^2/dof and AIC, and the
+    preferred model (lowest AIC)."""
     i, G, err = (np.asarray(a, float) for a in (i, G, err))
     positive = G > 0
     slope = np.polyfit(i[positive], np.log(G[positive]), 1)[0] if positive.sum() > 1 else -0.1
@@ -398,8 +399,9 @@ def fit_peak_decay(i: np.ndarray, G: np.ndarray, err: np.ndarray) -> dict:
         cov = np.linalg.pinv(result.jac.T @ result.jac)
         chi2 = float(np.sum(result.fun ** 2))
         fit = {"chi2": chi2, "dof": len(i) - k, "chi2_dof": chi2 / (len(i) - k), "aic": _aic(chi2, k)}
+        birge = max(1.0, np.sqrt(fit["chi2_dof"]))
         for n, (name, value) in enumerate(zip(names[model], result.x)):
-            fit[name], fit[f"{name}_err"] = float(value), float(np.sqrt(cov[n, n]))
+            fit[name], fit[f"{name}_err"] = float(value), birge * float(np.sqrt(cov[n, n]))
         fits[model] = fit
     preferred = min(fits, key=lambda m: fits[m]["aic"]) if fits else None
     return {"fits": fits, "preferred": preferred, "layers": [int(i.min()), int(i.max())] if len(i) else []}
@@ -501,6 +503,9 @@ def penetration_table(result: dict) -> list[dict]:
 # --- beyond the paper: the distribution of contact forces P(f) ----------------------------------
 TAIL_FROM = 1.5      # f/<f> where the tail fit starts
 TRUST_SIGMAS = 3.0   # a bin is trusted while P > 3 standard errors
+ADEQUATE_FIT = 10.0  # chi^2/dof above this: the form does not describe the data (e.g. a two-peaked P)
+# Errors of the decay and tail fits are scaled by sqrt(chi^2/dof) where that exceeds 1 (the
+# Birge ratio): the bins' errors come from a few chains, and the forms are only approximate.
 
 
 def trusted_bins(P: np.ndarray, err: np.ndarray, f: np.ndarray, f_min: float = TAIL_FROM) -> np.ndarray:
@@ -517,12 +522,13 @@ def trusted_bins(P: np.ndarray, err: np.ndarray, f: np.ndarray, f_min: float = T
 
 def fit_force_tail(f: np.ndarray, P: np.ndarray, err: np.ndarray, f_min: float = TAIL_FROM) -> dict:
     """P(f) = a exp(-c f^alpha) on the trusted tail (weighted least squares in P): alpha and c
-    with errors, chi^2/dof, the f range fitted and the smallest P trusted."""
+    with errors (scaled by the Birge ratio; alpha_err_stat unscaled), chi^2/dof, whether the form
+    is adequate (chi^2/dof <= ADEQUATE_FIT), the f range fitted and the smallest P trusted."""
     use = trusted_bins(P, err, f, f_min)
     out = {"n_bins": int(use.sum()), "f_min": float(f_min)}
     if use.sum() < 5:
         return {**out, "alpha": float("nan"), "alpha_err": float("nan"), "c": float("nan"), "c_err": float("nan"),
-                "chi2_dof": float("nan"), "f_max": float("nan"), "P_trusted_min": float("nan")}
+                "chi2_dof": float("nan"), "f_max": float("nan"), "P_trusted_min": float("nan"), "adequate": False}
     x, y, s = f[use], P[use], err[use]
     start, *_ = _wls(np.stack([np.ones_like(x), -x ** 2], axis=1), np.log(y), s / y)   # a Gaussian tail to begin
 
@@ -532,9 +538,11 @@ def fit_force_tail(f: np.ndarray, P: np.ndarray, err: np.ndarray, f_min: float =
     fit = scipy.optimize.least_squares(residual, [start[0], max(start[1], 1e-3), 2.0], method="trf",
                                        bounds=([-np.inf, 0.0, 0.1], [np.inf, np.inf, 10.0]), x_scale="jac")
     cov = np.linalg.pinv(fit.jac.T @ fit.jac)
-    chi2 = float(np.sum(fit.fun ** 2))
-    return {**out, "a": float(np.exp(fit.x[0])), "c": float(fit.x[1]), "c_err": float(np.sqrt(cov[1, 1])),
-            "alpha": float(fit.x[2]), "alpha_err": float(np.sqrt(cov[2, 2])), "chi2_dof": chi2 / (len(x) - 3),
+    chi2_dof = float(np.sum(fit.fun ** 2)) / (len(x) - 3)
+    birge = max(1.0, np.sqrt(chi2_dof))
+    return {**out, "a": float(np.exp(fit.x[0])), "c": float(fit.x[1]), "c_err": birge * float(np.sqrt(cov[1, 1])),
+            "alpha": float(fit.x[2]), "alpha_err": birge * float(np.sqrt(cov[2, 2])),
+            "alpha_err_stat": float(np.sqrt(cov[2, 2])), "chi2_dof": chi2_dof, "adequate": chi2_dof <= ADEQUATE_FIT,
             "f_max": float(x.max()), "P_trusted_min": float(y.min())}
 
 

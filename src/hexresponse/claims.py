@@ -397,13 +397,18 @@ def force_tail(force_distribution: dict) -> Finding:
         if not np.isfinite(fit["alpha"]):
             parts.append(f"p1/p2 = {c['p1_over_p2']:g}: too few trusted bins ({fit['n_bins']}) to fit")
             continue
-        parts.append(f"p1/p2 = {c['p1_over_p2']:g}: α = {_pm(fit['alpha'], fit['alpha_err'], 2)}, "
-                     f"c = {_pm(fit['c'], fit['c_err'], 2)} (f/<f> {fit['f_min']:g}-{fit['f_max']:g}, "
-                     f"P down to {fit['P_trusted_min']:.1e})")
+        orientations = ", ".join(f"{name.removeprefix('bulk_').replace('_', '-')} "
+                                 f"{c['classes'][name]['alpha']:.2f} ± {c['classes'][name]['alpha_err']:.2f}"
+                                 for name in ("bulk_horizontal", "bulk_down_left", "bulk_down_right"))
+        parts.append(f"p1/p2 = {c['p1_over_p2']:g}: α = {_pm(fit['alpha'], fit['alpha_err'], 2)} "
+                     f"(χ²/dof {fit['chi2_dof']:.1f}; by orientation {orientations}), "
+                     f"c = {_pm(fit['c'], fit['c_err'], 2)}, f/<f> {fit['f_min']:g}-{fit['f_max']:g}, "
+                     f"P trusted down to {fit['P_trusted_min']:.1e}")
     iso = min(force_distribution["cases"], key=lambda c: abs(np.log(c["p1_over_p2"])))["classes"]["bulk"]
     z = (iso["alpha"] - GAUSSIAN_TAIL) / iso["alpha_err"] if iso["alpha_err"] > 0 else np.nan  # NaN: no fit
     verdict = "measured" + ("" if converged else " (unconverged inputs)")
-    return Finding("beyond the paper: the tail of the contact-force distribution", "bulk P(f/<f>) = a exp(-c f^α)",
+    return Finding("beyond the paper: the tail of the contact-force distribution",
+                   "bulk P(f/<f>) = a exp(-c f^α), from the baseline chains; errors scaled by sqrt(χ²/dof)",
                    "; ".join(parts), "Fig 8 cases", verdict,
                    f"isotropic α - 2 = {iso['alpha'] - GAUSSIAN_TAIL:.2f} ({z:.1f}σ)" if np.isfinite(z) else "")
 

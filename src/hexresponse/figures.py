@@ -350,10 +350,12 @@ def _force_panel(ax, ds: xr.Dataset, name: str, fit: dict, color, label: str) ->
     style, label = _style(ds, label, color)
     shown = np.isfinite(P) & (P > 0)
     ax.errorbar(f[shown], P[shown], yerr=err[shown], **{**style, "ms": 2.5, "ls": "none"}, label=label)
-    if np.isfinite(fit["alpha"]):
+    if np.isfinite(fit["alpha"]) and fit["adequate"]:
         x = np.linspace(fit["f_min"], fit["f_max"], 50)
         ax.plot(x, fit["a"] * np.exp(-fit["c"] * x ** fit["alpha"]), color=color, lw=1,
                 label=f"α = {fit['alpha']:.2f} ± {fit['alpha_err']:.2f}")
+    elif np.isfinite(fit["alpha"]):
+        ax.plot([], [], color=color, lw=0, label=f"no a exp(−c f^α) tail (χ²/dof {fit['chi2_dof']:.0f})")
 
 
 def fig8_force_distribution(responses: list[xr.Dataset], force_distribution: dict, stem) -> None:
