@@ -46,7 +46,9 @@ def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage:
                           {"long_name": "snapshots' contact forces f/<f> per class, counted per bin "
                                         f"(width {FORCE_BIN_WIDTH}, the last bin open)", "units": "1"})},
         coords={"batch": np.arange(result.batch_means.shape[0]), "i": np.arange(pk.N + 1), "j": np.arange(pk.P),
-                "force_class": list(FORCE_CLASSES), "force_bin": np.arange(FORCE_BINS + 1)},
+                "force_class": ("force_class", list(FORCE_CLASSES), FORCE_CLASS_ATTRS),
+                "force_bin": ("force_bin", np.arange(FORCE_BINS + 1),
+                              {"long_name": f"bin of f/<f>, width {FORCE_BIN_WIDTH}; the last is open", "units": "1"})},
         attrs={**case.as_dict(), "sampler": result.sampler, "sweeps": result.sweeps, "burn_in": result.burn_in,
                "batch_size": result.batch_size, "seed": int(seed), "chain": int(chain),
                "seed_entropy": json.dumps([int(v) for v in seq.entropy]),
@@ -211,13 +213,16 @@ def _stack(chains: list[xr.Dataset], case: Case):
     return summarise(batch_means, W_var, sizes.pop())
 
 
+FORCE_CLASS_ATTRS = {"long_name": "class of contacts (forces.force_classes: region and orientation)", "units": "1"}
+
+
 def force_distribution(chains: list[xr.Dataset]) -> xr.Dataset:
     """P(f/<f>) per contact class, as a density, from the loaded chains' snapshot counts: the
     mean of the chains' densities, with the standard error of that mean from their spread.
     Chains written before the counts existed give an empty (all-NaN) distribution."""
     edges = FORCE_BIN_WIDTH * np.arange(FORCE_BINS + 1)
-    coords = {"force_class": list(FORCE_CLASSES), "f": ("f", edges[:-1] + FORCE_BIN_WIDTH / 2,
-                                                        {"long_name": "bin centre of f/<f>", "units": "1"})}
+    coords = {"force_class": ("force_class", list(FORCE_CLASSES), FORCE_CLASS_ATTRS),
+              "f": ("f", edges[:-1] + FORCE_BIN_WIDTH / 2, {"long_name": "bin centre of f/<f>", "units": "1"})}
     attrs = {"long_name": "density P(f/<f>) of the normal contact forces, per class", "units": "1"}
     err_attrs = {"long_name": "standard error of P_f", "units": "1"}
     if not all("force_counts" in ds for ds in chains):
