@@ -372,7 +372,15 @@ def fig8_force_distribution(responses: list[xr.Dataset], force_distribution: dic
     classes = ("near_load", "bulk_horizontal", "bulk_down_left", "bulk_down_right")
     for name, color in zip(classes, ("C3", "C0", "C1", "C2")):
         _force_panel(bx, iso, name, fits[Case.from_attrs(iso.attrs).name][name], color, name.replace("_", " "))
+    def measured(ds, name):
+        return bool(np.isfinite(ds[force_source(ds, name)].sel(force_class=name).values).any())
+
+    empty = {ax: not any(measured(ds, "bulk") for ds in responses),
+             bx: not any(measured(iso, name) for name in classes)}
     for axis in (ax, bx):
+        if empty[axis]:
+            axis.text(0.5, 0.5, "no contacts in these classes at this size", transform=axis.transAxes,
+                      ha="center", fontsize=8)
         axis.set_yscale("log")
         axis.set_xlabel("f / <f>")
         axis.legend(fontsize=6)
