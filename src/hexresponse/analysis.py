@@ -460,6 +460,14 @@ def width_exponent(i: np.ndarray, width: np.ndarray, err: np.ndarray) -> dict:
             "W0": float(np.exp(coef[0]))}
 
 
+def richest_N(pairs) -> int:
+    """Of (N, F/p) pairs, the N with the most distinct ratios (the largest such N on a tie)."""
+    ratios: dict[int, set] = {}
+    for N, ratio in pairs:
+        ratios.setdefault(int(N), set()).add(float(ratio))
+    return max(ratios, key=lambda n: (len(ratios[n]), n))
+
+
 def penetration(datasets: list[xr.Dataset]) -> dict:
     """Per pressure case and lattice direction: the decay fits of G with depth, the preferred
     model and its length l (or exponent c), and the peak width against depth with its exponent."""

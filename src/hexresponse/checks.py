@@ -38,6 +38,23 @@ def _response_problems(path: Path, ds: xr.Dataset, N: int, P: int) -> list[str]:
     return problems
 
 
+def _collapse_problems(result: dict) -> list[str]:
+    found = [f"interior {key} is not finite" for key in ("a", "a_err", "chi2_dof")
+             if not np.isfinite(result["interior"][key])]
+    return found + ([] if np.isfinite(result["edge"]["power_law"]["b"]) else ["edge b is not finite"])
+
+
+def _analysis_problems(path_of, problems_of) -> list[str]:
+    """An analysis's JSON (read, then judged by problems_of) and its CSV twin (readable)."""
+    json_path = Path(path_of("json"))
+    try:
+        found = problems_of(json.loads(json_path.read_text()))
+        pd.read_csv(path_of("csv"))
+    except (OSError, KeyError, ValueError) as err:
+        found = [str(err)]
+    return [f"{json_path}: {problem}" for problem in found]
+
+
 def check_outputs(config: dict) -> list[str]:
     """Problems with a finished run's outputs (empty list: every output exists and is well-formed)."""
     layout = Layout(config.get("results_dir", "results"))
@@ -55,24 +72,9 @@ def check_outputs(config: dict) -> list[str]:
             continue
         with xr.open_dataset(path) as ds:
             problems += _response_problems(path, ds, run.case.N, run.case.P)
-    collapse_path = Path(layout.collapse("json"))
-    try:
-        result = json.loads(collapse_path.read_text())
-        for key in ("a", "a_err", "chi2_dof"):
-            if not np.isfinite(result["interior"][key]):
-                problems.append(f"{collapse_path}: interior {key} is not finite")
-        if not np.isfinite(result["edge"]["power_law"]["b"]):
-            problems.append(f"{collapse_path}: edge b is not finite")
-        pd.read_csv(layout.collapse("csv"))
-    except (OSError, KeyError, ValueError) as err:
-        problems.append(f"{collapse_path}: {err}")
-    penetration_path = Path(layout.penetration("json"))
-    try:
-        if not json.loads(penetration_path.read_text())["cases"]:
-            problems.append(f"{penetration_path}: no pressure case")
-        pd.read_csv(layout.penetration("csv"))
-    except (OSError, KeyError, ValueError) as err:
-        problems.append(f"{penetration_path}: {err}")
+    problems += _analysis_problems(layout.collapse, _collapse_problems)
+    problems += _analysis_problems(layout.penetration, lambda r: [] if r["cases"] else ["no pressure case"])
+    problems += _analysis_problems(layout.force_distribution, lambda r: [] if r["cases"] else ["no P(f) case"])
     findings_path = Path(layout.findings("json"))
     try:
         rows = json.loads(findings_path.read_text())

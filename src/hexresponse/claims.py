@@ -23,7 +23,7 @@ import numpy as np
 import scipy.stats
 import xarray as xr
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, contrast, edge_series, row_profile
+from .analysis import CENTRE_FROM_LAYER, centre_series, contrast, edge_series, richest_N, row_profile
 from .case import Case
 
 SIGMAS = 3.0          # a claimed difference must exceed this many standard errors
@@ -320,11 +320,11 @@ def penetration_depth(ds: xr.Dataset) -> tuple[int, list[tuple[int, float, float
 def peaks_penetrate_deeper(fig4: list[xr.Dataset]) -> Finding:
     """Under pressure the peaks penetrate deeper with larger F/p: the penetration depth of the
     lattice-direction peak grows with F/p, at the largest N with every ratio."""
-    by_N: dict[int, list[xr.Dataset]] = {}
-    for ds in fig4:
-        by_N.setdefault(int(ds.attrs["N"]), []).append(ds)
-    N = max(by_N, key=lambda n: (len(by_N[n]), n))
-    cases = sorted(by_N[N], key=lambda d: float(d.attrs["F"]) / float(d.attrs["p1"]))
+    def ratio(ds):
+        return float(ds.attrs["F"]) / float(ds.attrs["p1"])
+
+    N = richest_N((int(ds.attrs["N"]), ratio(ds)) for ds in fig4)
+    cases = sorted((ds for ds in fig4 if int(ds.attrs["N"]) == N), key=ratio)
     depths = [(float(ds.attrs["F"]) / float(ds.attrs["p1"]), penetration_depth(ds)[0]) for ds in cases]
     values = [d for _, d in depths]
     ok = len(values) > 1 and all(b >= a for a, b in zip(values, values[1:])) and values[-1] > values[0]
@@ -337,10 +337,7 @@ def penetration_length(penetration: dict) -> Finding:
     """Beyond the paper: the decay length l of G on the lattice directions (preferred model
     A exp(-i/l) + B) against F/p, at the largest N with every ratio; it should grow with F/p."""
     cases = penetration["cases"]
-    counts = {}
-    for c in cases:
-        counts.setdefault(c["N"], set()).add(c["F_over_p"])
-    N = max(counts, key=lambda n: (len(counts[n]), n))
+    N = richest_N((c["N"], c["F_over_p"]) for c in cases)
     parts, lengths, converged = [], [], True
     for c in sorted((c for c in cases if c["N"] == N), key=lambda c: c["F_over_p"]):
         converged &= bool(c["converged"])

@@ -19,7 +19,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, edge_series, force_source, interior_profile  # noqa: E402
+from .analysis import (  # noqa: E402
+    CENTRE_FROM_LAYER,
+    centre_series,
+    edge_series,
+    force_source,
+    interior_profile,
+    richest_N,
+)
 from .case import Case  # noqa: E402
 from .geometry import SQRT3, Packing, layer_at  # noqa: E402
 from .io import atomic_file  # noqa: E402
@@ -318,8 +325,7 @@ def fig7_penetration(penetration: dict, stem) -> None:
     ax.set_ylabel("decay length l (layers)")
     ax.set_title("(a) G on a lattice direction ~ A exp(−i/l) + B", fontsize=8)
     ax.legend(fontsize=6, ncol=2)
-    counts = {N: len({c["F_over_p"] for c in cases if c["N"] == N}) for N in Ns}
-    N = max(Ns, key=lambda n: (counts[n], n))
+    N = richest_N((c["N"], c["F_over_p"]) for c in cases)
     ratios = sorted({c["F_over_p"] for c in cases if c["N"] == N})
     for ratio, color in zip(ratios, _colours(len(ratios))):
         c = next(c for c in cases if c["N"] == N and c["F_over_p"] == ratio)

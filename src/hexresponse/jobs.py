@@ -185,22 +185,25 @@ def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: s
     result = collapse(datasets, interior_depths, edge_depths)
     result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
                         "rhat_max": float(d.attrs["rhat_max"]), "ess_min": float(d.attrs["ess_min"])} for d in datasets]
+    _write_analysis(result, collapse_table(result), out_json, out_csv)
+
+
+def _write_analysis(result: dict, rows: list[dict], out_json: str, out_csv: str) -> None:
+    """An analysis result as JSON and its flat rows as the CSV twin, both atomically."""
     write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True))
-    write_text_atomic(out_csv, pd.DataFrame(collapse_table(result)).to_csv(index=False))
+    write_text_atomic(out_csv, pd.DataFrame(rows).to_csv(index=False))
 
 
 def penetration_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Decay fits and widths of the lattice-direction peaks of the pressure cases."""
     result = penetration([xr.load_dataset(p) for p in responses])
-    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True))
-    write_text_atomic(out_csv, pd.DataFrame(penetration_table(result)).to_csv(index=False))
+    _write_analysis(result, penetration_table(result), out_json, out_csv)
 
 
 def force_distribution_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Tail fits of the contact-force distribution P(f) per case and contact class."""
     result = force_distribution([xr.load_dataset(p) for p in responses])
-    write_text_atomic(out_json, json.dumps(result, indent=2, sort_keys=True))
-    write_text_atomic(out_csv, pd.DataFrame(force_distribution_table(result)).to_csv(index=False))
+    _write_analysis(result, force_distribution_table(result), out_json, out_csv)
 
 
 def findings_job(fig3: list[str], fig4: list[str], fig6: list[str], width: list[str], collapse: str,
