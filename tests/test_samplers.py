@@ -1,9 +1,11 @@
 """Both samplers against the exact centroid on tiny cases, and their statistics."""
+import numba
 import numpy as np
 import pytest
 
 from hexresponse.case import Case
 from hexresponse.exact import exact_response
+from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import SamplerError, run_chain
 from hexresponse.statistics import summarise
 
@@ -145,3 +147,78 @@ def test_random_walk_proposals_of_metropolis_are_exact(N, P, p1, p2, F):
                   results[0].batch_size)
     z = (s.mean[s.informative] - exact[s.informative]) / s.err[s.informative]
     assert np.abs(z).max() <= 4.0
+
+
+@numba.njit
+def _next_uniform():
+    return np.random.random()
+
+
+@pytest.mark.parametrize("N,P,p1,p2,F", [(6, 13, 2.0, 0.0, 1.0), (6, 13, 1.0, 0.0, 3.0), (5, 11, 1.0, 0.5, 3.0)])
+def test_each_metropolis_move_is_the_jacobian_ratio_over_every_free_q(N, P, p1, p2, F):
+    """Move by move against a reference in Python: a proposal that makes a lateral negative is
+    rejected, otherwise it is accepted with probability min(1, prod W'/prod W) over every
+    movable grain (in products, and summed in logarithms as after an underflow); an accepted
+    move gives the forward pass's loads and laterals, a rejected one leaves the state bit for
+    bit as it was."""
+    from hexresponse.samplers import metropolis, prepare
+    from hexresponse.samplers.base import _seed_numba
+
+    case = Case.build(N, p1, p2, F, P=P)
+    setup = prepare(case, "metropolis")
+    engine = metropolis.MetropolisEngine(case, setup, dispersed_point(setup.hull, np.random.default_rng(1)))
+    state, tables = engine.state_arrays, engine.tables
+    checked = state.lateral if tables.check_laterals else None
+    movable = tables.movable
+    rng = np.random.default_rng(2)
+    outcomes = []
+    for trial in range(400):
+        g = int(rng.choice(movable))
+        q_new = float(rng.uniform())
+        before = (state.q.copy(), state.W.copy(), state.lateral.copy())
+        q_ref = before[0][:-1].copy()
+        q_ref[g] = q_new
+        W_ref, lateral_ref = engine.qmap.loads_and_laterals(q_ref)
+        ratio = float(np.prod(W_ref[movable] / before[1][movable]))
+        copy = [a.copy() for a in before]  # the same move summed in logarithms, as after an underflow
+        _seed_numba(trial)
+        in_logs = metropolis._metropolis_move(g, q_new, copy[0], copy[1], copy[2] if checked is not None else None,
+                                              True, tables, engine.scratch)
+        _seed_numba(trial)
+        outcome = metropolis._metropolis_move(g, q_new, state.q, state.W, checked, None, tables, engine.scratch)
+        _seed_numba(trial)
+        u = _next_uniform()
+        if abs(lateral_ref.min()) < 1e-12 or abs(ratio - u) < 1e-9:
+            continue  # too close to call in floating point
+        expected = 1 if lateral_ref.min() < 0 else (0 if ratio >= 1 or u < ratio else 2)
+        assert outcome == expected, f"move {trial} of grain {g}: {outcome} instead of {expected} (ratio {ratio})"
+        assert in_logs == outcome and np.allclose(copy[1], state.W, rtol=1e-12, atol=1e-14)
+        outcomes.append(outcome)
+        if outcome == 0:
+            assert np.allclose(state.W[:-1], W_ref, rtol=1e-12, atol=1e-14)
+            if checked is not None:
+                assert np.allclose(state.lateral, lateral_ref, atol=1e-12)
+        else:
+            assert all(a.tobytes() == b.tobytes() for a, b in zip(before, (state.q, state.W, state.lateral)))
+    assert outcomes.count(0) > 20 and outcomes.count(2) > 20
+    assert (outcomes.count(1) > 20) == (checked is not None)
+
+
+def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
+    """The movable grains are the free q's of the grains that can carry load. A start's load
+    down a lattice direction is a product of its q's (~1e-13 at layer 39 of N = 40), so a test
+    on the start's loads once froze the deepest edge grains; and the loads a chain keeps are
+    those of a fresh forward pass, to the last bit."""
+    from hexresponse.qcoords import fixed_q
+    from hexresponse.samplers import metropolis, prepare
+
+    case = Case.build(40, 2.0, 0.0, 1.0)
+    setup = prepare(case, "metropolis")
+    pk = case.packing
+    in_triangle = np.abs(pk.X - pk.X0) <= pk.layer_of / 2 + 1e-9
+    expected = np.flatnonzero(in_triangle & np.isnan(fixed_q(pk)))
+    for start in (setup.hull.interior, dispersed_point(setup.hull, np.random.default_rng(0))):
+        engine = metropolis.MetropolisEngine(case, setup, start)
+        assert np.array_equal(engine.tables.movable, expected)
+        engine.sweep(64, 32, np.zeros((2, pk.n_grains)), np.zeros(pk.n_grains))
+        assert engine.max_drift == 0.0

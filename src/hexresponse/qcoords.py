@@ -45,7 +45,7 @@ def _load_from_above(g, q, W, upper_left, upper_right):
     ul = upper_left[g]
     ur = upper_right[g]
     if ul >= 0:
-        w += (1.0 - q[ul]) * W[ul]
+        w += W[ul] - q[ul] * W[ul]  # the Metropolis kernel repeats this arithmetic exactly
     if ur >= 0:
         incoming_right = q[ur] * W[ur]
         w += incoming_right

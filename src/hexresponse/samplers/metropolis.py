@@ -6,8 +6,9 @@ recomputed; the move is rejected if any lateral force (wall reactions included) 
 negative, and otherwise accepted with probability min(1, prod W'/prod W) over the
 movable grains (the Jacobian of the uniform measure in q, docs/model.md).
 
-Movable grains: q not fixed by geometry (even-row ends, layer N) and W > 0. With
-p2 = 0, grains outside the loaded triangle carry nothing, have no q, and never move.
+Movable grains: q not fixed by geometry (even-row ends, layer N), on a grain that can carry
+load in some state (from the polytope's support, never from the start's loads). With p2 = 0,
+grains outside the loaded triangle carry nothing, have no q, and never move.
 With p2 = 0 and F/p1 <= sqrt3/2 no lateral force can turn negative (docs/model.md,
 "q-model regime"), so the kernel skips the lateral checks there and verifies the bound
 at every refresh.
@@ -28,10 +29,10 @@ REFRESH_TOLERANCE = 1e-9
 
 
 class _State(NamedTuple):
-    """The chain's state, updated in place."""
+    """The chain's state, updated in place. Index n_grains is the ghost grain: no load, q = 0."""
 
-    q: np.ndarray        # (n_grains,) fraction of W sent down-left
-    W: np.ndarray        # (n_grains,) vertical load passed down
+    q: np.ndarray        # (n_grains + 1,) fraction of W sent down-left
+    W: np.ndarray        # (n_grains + 1,) vertical load passed down
     lateral: np.ndarray  # (n_grains + N + 1,) row laterals, qcoords layout
     counts: np.ndarray   # (4,) int64, see _run_sweeps
 
@@ -43,21 +44,19 @@ class _Tables(NamedTuple):
     p1: float
     row_start: np.ndarray    # (N + 2,) int64
     upper_left: np.ndarray   # (n_grains,) int64 grain behind F1, or -1
-    upper_right: np.ndarray  # (n_grains,) int64 grain behind F2, or -1
+    upper_right: np.ndarray  # (n_grains,) int64 grain behind F2; the ghost below the top row where none
     layer_of: np.ndarray     # (n_grains,) int64
     column_of: np.ndarray    # (n_grains,) int64
-    is_movable: np.ndarray   # (n_grains,) bool
     movable: np.ndarray      # (n_movable,) int64 grain indices
     check_laterals: bool
     step: np.ndarray         # (n_grains,) half-width of the q proposal; >= 1: uniform on [0, 1]
 
 
 class _Scratch(NamedTuple):
-    """Work arrays, contents meaningless between calls (W_new mirrors W between moves)."""
+    """Work arrays, contents meaningless between calls."""
 
-    W_check: np.ndarray        # (n_grains,)
+    W_check: np.ndarray        # (n_grains + 1,), the ghost's load 0
     lateral_check: np.ndarray  # like lateral
-    W_new: np.ndarray          # (n_grains,)
     row_lo: np.ndarray         # (N + 1,) int64, first column of the cone in each row
     row_hi: np.ndarray         # (N + 1,) int64, last column
     row_shift: np.ndarray      # (N + 1,) lateral shift right of the cone
@@ -78,31 +77,58 @@ def _propose(q, step, u):
     return x
 
 
+@numba.njit(cache=True, inline="always")
+def _cone_row(r, lo, hi, n):
+    """Columns [lo, hi] of the cone in row r (n grains), from those of row r - 1: rows
+    alternate P, P - 1 grains, so even -> odd keeps [lo - 1, hi] and odd -> even [lo, hi + 1]."""
+    if r & 1:
+        lo -= 1
+    else:
+        hi += 1
+    return max(lo, 0), min(hi, n - 1)
+
+
 @numba.njit(cache=True)
-def _restore(row_start, row_lo, row_hi, i, last, W, W_new):
-    """Undo a rejected move's trial loads in rows i+1..last (W_new mirrors W between moves)."""
-    for r in range(i + 1, last + 1):
+def _recompute_cone(g, last, q, W, row_start, upper_left, upper_right, layer_of, column_of):
+    """W of the rows below g down to `last`, in place, from the rows above: this undoes a
+    rejected move exactly, because every load of the cone was computed by this same
+    arithmetic (that of `_metropolis_move` and `forward_pass`) from the loads above it."""
+    lo = column_of[g]
+    hi = lo
+    for r in range(layer_of[g] + 1, last + 1):
         start = row_start[r]
-        for c in range(row_lo[r], row_hi[r] + 1):
-            W_new[start + c] = W[start + c]
+        lo, hi = _cone_row(r, lo, hi, row_start[r + 1] - start)
+        ul = upper_left[start + lo]
+        from_left = W[ul] - q[ul] * W[ul] if ul >= 0 else 0.0
+        for c in range(lo, hi + 1):
+            ur = upper_right[start + c]
+            incoming_right = q[ur] * W[ur]
+            W[start + c] = from_left + incoming_right
+            from_left = W[ur] - incoming_right
 
 
 @numba.njit(cache=True)
-def _metropolis_move(g, q_new, state, tables, scratch):
-    """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection.
+def _metropolis_move(g, q_new, q, W, lateral, safe, tables, scratch):
+    """Try q[g] -> q_new. Returns 0 accepted, 1 lateral rejection, 2 Metropolis rejection, or
+    3: undone because a product of loads left the range where it is exact (call again with
+    `safe`, which sums logarithms grain by grain).
 
-    W_new equals W outside a move, so trial loads need no test of which row they are in.
-    The Jacobian ratio prod W'/prod W is taken as two products, divided once per row (or per
-    16 grains, before a product of small loads can underflow).
-    With check_laterals False (p2 = 0 and F/p1 <= sqrt3/2, where no lateral can turn
-    negative) the laterals are neither checked nor kept; the caller recomputes them.
+    `lateral` is the row laterals, checked and kept, or None (p2 = 0 and F/p1 <= sqrt3/2,
+    where no lateral can turn negative; the caller recomputes them). `safe` is None or True.
+    Both are tested as None at compile time, so each regime gets its own machine code.
+
+    Trial loads are written into W in place, row by row down the cone; a rejection recomputes
+    them from the restored q (`_recompute_cone`), cheaper than keeping a copy because most
+    moves are accepted. The Jacobian ratio prod W'/prod W runs over the free q's of the cone:
+    every grain of the rows above the floor except the ends of even rows, whose q are fixed
+    (the engine checks that every grain below a movable one is movable or one of those). It is
+    two pairs of products that take turns, so successive multiplications do not wait on each
+    other, divided once per row.
     """
-    q, W, lateral = state.q, state.W, state.lateral
-    is_movable, row_start = tables.is_movable, tables.row_start
-    upper_left, upper_right = tables.upper_left, tables.upper_right
-    layer_of, column_of, check_laterals = tables.layer_of, tables.column_of, tables.check_laterals
-    W_new, row_lo, row_hi, row_shift = scratch.W_new, scratch.row_lo, scratch.row_hi, scratch.row_shift
-    n_layers = row_start.shape[0] - 1
+    row_start, upper_left, upper_right = tables.row_start, tables.upper_left, tables.upper_right
+    layer_of, column_of = tables.layer_of, tables.column_of
+    row_lo, row_hi, row_shift = scratch.row_lo, scratch.row_hi, scratch.row_shift
+    floor = row_start.shape[0] - 2
     i = layer_of[g]
     k = column_of[g]
     start = row_start[i]
@@ -110,7 +136,7 @@ def _metropolis_move(g, q_new, state, tables, scratch):
     lat = start + i
     q_old = q[g]
     shift = TWO_OVER_SQRT3 * (q_new - q_old) * W[g]
-    if check_laterals and shift < 0.0:  # a row shifted up cannot turn negative
+    if lateral is not None and shift < 0.0:  # a row shifted up cannot turn negative
         for s in range(k + 1, n + 1):
             if lateral[lat + s] + shift < 0.0:
                 return 1
@@ -120,109 +146,121 @@ def _metropolis_move(g, q_new, state, tables, scratch):
     row_shift[i] = shift
     log_ratio = 0.0
     ratio = 1.0
+    num_a = 1.0
+    num_b = 1.0
+    den_a = 1.0
+    den_b = 1.0
     lo = k
     hi = k
-    for r in range(i + 1, n_layers):
-        # rows alternate P, P-1 grains: even -> odd keeps [lo-1, hi], odd -> even [lo, hi+1]
-        if (r - 1) % 2 == 0:
-            lo = lo - 1
-        else:
-            hi = hi + 1
+    running = 0.0
+    for r in range(i + 1, floor + 1):
         start = row_start[r]
         n = row_start[r + 1] - start
-        if lo < 0:
-            lo = 0
-        if hi > n - 1:
-            hi = n - 1
-        row_lo[r] = lo
-        row_hi[r] = hi
+        lo, hi = _cone_row(r, lo, hi, n)
         lat = start + r
-        running = lateral[lat + lo]
-        numerator = 1.0
-        denominator = 1.0
-        factors = 0
-        # a grain's upper-right neighbour is the next grain's upper-left one: each load above
-        # is read once, its down-left share feeding this grain and the rest the next
+        if lateral is not None:
+            row_lo[r] = lo
+            row_hi[r] = hi
+            running = lateral[lat + lo]
+        even_row = r & 1 == 0
+        old_first = W[start] if even_row and lo == 0 else 1.0
+        old_last = W[start + n - 1] if even_row and hi == n - 1 else 1.0
+        kept = (num_a, num_b, den_a, den_b)  # the floor's q are fixed: its loads are not in the Jacobian
+        # each load above is read once: its down-left share feeds this grain, the rest the
+        # next one, whose upper-left neighbour it is. An even row's last grain has no
+        # upper-right neighbour: the ghost grain (no load) stands in, so the loop needs no test.
         ul = upper_left[start + lo]
-        from_left = (1.0 - q[ul]) * W_new[ul] if ul >= 0 else 0.0
+        from_left = W[ul] - q[ul] * W[ul] if ul >= 0 else 0.0
         for c in range(lo, hi + 1):
             h = start + c
             ur = upper_right[h]
-            if ur >= 0:
-                load_above = W_new[ur]
-                incoming_right = q[ur] * load_above
-                w = from_left + incoming_right
-                from_left = load_above - incoming_right
+            load_above = W[ur]
+            q_above = q[ur]
+            incoming_right = q_above * load_above
+            w = from_left + incoming_right
+            from_left = load_above - incoming_right
+            if safe is not None:
+                if r < floor and not (even_row and (c == 0 or c == n - 1)):
+                    log_ratio += np.log(w) - np.log(W[h])
             else:
-                incoming_right = 0.0
-                w = from_left
-                from_left = 0.0
-            W_new[h] = w
-            if is_movable[h]:  # a load of 0 makes the ratio 0: the move is rejected below
-                numerator *= w
-                denominator *= W[h]
-                factors += 1
-                if factors == 16:  # before a product of small loads can underflow
-                    ratio *= numerator / denominator
-                    numerator = 1.0
-                    denominator = 1.0
-                    factors = 0
-            if check_laterals:
+                num_a, num_b = num_b, num_a * w
+                den_a, den_b = den_b, den_a * W[h]
+            W[h] = w
+            if lateral is not None:
                 running += TWO_OVER_SQRT3 * (q[h] * w - incoming_right)
                 if running < 0.0:
                     q[g] = q_old
-                    _restore(row_start, row_lo, row_hi, i, r, W, W_new)
+                    _recompute_cone(g, r, q, W, row_start, upper_left, upper_right, layer_of, column_of)
                     return 1
-        ratio *= numerator / denominator  # one division per row, not per grain
-        if ratio > 1e150 or ratio < 1e-150:
-            log_ratio += np.log(ratio)
-            ratio = 1.0
-        if check_laterals:
+        if safe is None and r == floor:
+            num_a, num_b, den_a, den_b = kept
+        elif safe is None:
+            if even_row and lo == 0:  # the end grains of even rows have fixed q: take them out
+                num_a *= old_first
+                den_a *= W[start]
+            if even_row and hi == n - 1:
+                num_b *= old_last
+                den_b *= W[start + n - 1]
+            smallest = min(num_a, num_b, den_a, den_b)
+            largest = max(num_a, num_b, den_a, den_b)
+            if smallest < 1e-100 or largest > 1e100:
+                # a row's loads sum to the total load, so a product cannot come back from an
+                # underflow within one row: outside [1e-250, 1e250] it may have lost digits
+                if smallest < 1e-250 or largest > 1e250:
+                    q[g] = q_old  # tiny loads (the deep edges of a fresh start): redo it in logarithms
+                    _recompute_cone(g, r, q, W, row_start, upper_left, upper_right, layer_of, column_of)
+                    return 3
+                ratio *= (num_a / den_a) * (num_b / den_b)
+                num_a = 1.0
+                num_b = 1.0
+                den_a = 1.0
+                den_b = 1.0
+                if ratio > 1e150 or ratio < 1e-150:
+                    log_ratio += np.log(ratio)
+                    ratio = 1.0
+        if lateral is not None:
             shift = running - lateral[lat + hi + 1]
             if shift < 0.0:
                 for s in range(hi + 2, n + 1):
                     if lateral[lat + s] + shift < 0.0:
                         q[g] = q_old
-                        _restore(row_start, row_lo, row_hi, i, r, W, W_new)
+                        _recompute_cone(g, r, q, W, row_start, upper_left, upper_right, layer_of, column_of)
                         return 1
             row_shift[r] = shift
-    if log_ratio != 0.0:  # rare: the ratio left [1e-150, 1e150] on the way
-        ratio *= np.exp(log_ratio)
+    ratio *= (num_a / den_a) * (num_b / den_b)
+    if log_ratio != 0.0:  # rare: the ratio left [1e-150, 1e150] on the way; or `safe`
+        ratio = 0.0 if np.isnan(log_ratio) else ratio * np.exp(max(log_ratio, -745.0))
     if ratio < 1.0 and np.random.random() >= ratio:
         q[g] = q_old
-        _restore(row_start, row_lo, row_hi, i, n_layers - 1, W, W_new)
+        _recompute_cone(g, floor, q, W, row_start, upper_left, upper_right, layer_of, column_of)
         return 2
-    # accept: write the cone's loads and shift the laterals
-    for r in range(i, n_layers):
-        start = row_start[r]
-        n = row_start[r + 1] - start
-        lat = start + r
-        lo = row_lo[r]
-        hi = row_hi[r]
-        if r > i:
-            for c in range(lo, hi + 1):
-                W[start + c] = W_new[start + c]
-            if not check_laterals:
-                continue
-            running = lateral[lat + lo]
-            for c in range(lo, hi + 1):
-                h = start + c
-                ur = upper_right[h]
-                incoming_right = q[ur] * W[ur] if ur >= 0 else 0.0
-                running += TWO_OVER_SQRT3 * (q[h] * W[h] - incoming_right)
-                lateral[lat + c + 1] = running
-            for s in range(hi + 2, n + 1):
-                lateral[lat + s] += row_shift[r]
-        elif check_laterals:
-            for s in range(lo + 1, n + 1):
-                lateral[lat + s] += row_shift[r]
+    if lateral is not None:  # accepted: shift the laterals, and recompute them across the cone
+        for r in range(i, floor + 1):
+            start = row_start[r]
+            n = row_start[r + 1] - start
+            lat = start + r
+            lo = row_lo[r]
+            hi = row_hi[r]
+            if r > i:
+                running = lateral[lat + lo]
+                for c in range(lo, hi + 1):
+                    h = start + c
+                    ur = upper_right[h]
+                    running += TWO_OVER_SQRT3 * (q[h] * W[h] - q[ur] * W[ur])
+                    lateral[lat + c + 1] = running
+                for s in range(hi + 2, n + 1):
+                    lateral[lat + s] += row_shift[r]
+            else:
+                for s in range(lo + 1, n + 1):
+                    lateral[lat + s] += row_shift[r]
     return 0
 
 
 @numba.njit(cache=True)
-def _run_sweeps(n_sweeps, batch_size, state, tables, scratch, batch_sum, sum_sq):
+def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, batch_sum, sum_sq):
     """n_sweeps sweeps of len(movable) proposals; if batch_size > 0, W of sweep s is added to
     batch_sum[s // batch_size] (rows, n_grains) and W^2 to sum_sq (n_grains,).
+    `checked_lateral` is state.lateral where laterals are checked, None where they cannot bind.
 
     state.counts: [accepted, lateral rejections, Metropolis rejections, negative laterals found
     at a refresh while checks were skipped (must stay 0)]. Returns the largest drift found
@@ -230,34 +268,36 @@ def _run_sweeps(n_sweeps, batch_size, state, tables, scratch, batch_sum, sum_sq)
     """
     q, W, lateral, counts = state.q, state.W, state.lateral, state.counts
     movable, top_load, p1, row_start = tables.movable, tables.top_load, tables.p1, tables.row_start
-    upper_left, upper_right, check_laterals = tables.upper_left, tables.upper_right, tables.check_laterals
-    W_check, lateral_check, W_new = scratch.W_check, scratch.lateral_check, scratch.W_new
+    upper_left, upper_right = tables.upper_left, tables.upper_right
+    W_check, lateral_check = scratch.W_check, scratch.lateral_check
     n_move = movable.shape[0]
+    n_grains = batch_sum.shape[1]
     worst = 0.0
-    W_new[:] = W
     for sweep in range(n_sweeps):
         for _ in range(n_move):
             g = movable[np.random.randint(n_move)]
-            outcome = _metropolis_move(g, _propose(q[g], tables.step[g], np.random.random()), state, tables, scratch)
+            q_new = _propose(q[g], tables.step[g], np.random.random())
+            outcome = _metropolis_move(g, q_new, q, W, checked_lateral, None, tables, scratch)
+            if outcome == 3:
+                outcome = _metropolis_move(g, q_new, q, W, checked_lateral, True, tables, scratch)
             counts[outcome] += 1
         if batch_size > 0:
             b = sweep // batch_size
-            for h in range(W.shape[0]):
+            for h in range(n_grains):
                 batch_sum[b, h] += W[h]
                 sum_sq[h] += W[h] * W[h]
             if (sweep + 1) % batch_size == 0:
                 forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W_check, lateral_check)
-                for h in range(W.shape[0]):
+                for h in range(n_grains):
                     worst = max(worst, abs(W_check[h] - W[h]))
                     W[h] = W_check[h]
-                    W_new[h] = W_check[h]
                 for s in range(lateral.shape[0]):
-                    if check_laterals:
+                    if checked_lateral is not None:
                         worst = max(worst, abs(lateral_check[s] - lateral[s]))
                     elif lateral_check[s] < -REFRESH_TOLERANCE * p1:
                         counts[3] += 1  # the bound that let us skip the checks failed
                     lateral[s] = lateral_check[s]
-    if not check_laterals:  # the laterals were not kept: recompute them for the caller
+    if checked_lateral is None:  # the laterals were not kept: recompute them for the caller
         forward_pass(q, top_load, p1, row_start, upper_left, upper_right, W_check, lateral)
     return worst
 
@@ -282,6 +322,24 @@ def _cone_sizes(packing, is_movable: np.ndarray) -> np.ndarray:
     return sizes
 
 
+def _carries_load(case: Case, hull) -> np.ndarray:
+    """(n_grains,) bool: grains whose W is positive in the polytope's relative interior (some
+    force it passes down can be positive). Their free q are the chain's coordinates, whatever
+    the start: a start's load can be tiny where the chain's is not (a product of random q's
+    down a lattice direction is ~e^-40 at layer 40). The kernel's Jacobian counts every grain
+    of a cone above the floor except even-row ends, so every grain below a loaded one must be
+    loaded too; that is checked here."""
+    pk = case.packing
+    W_map = case.system.W_map[:, np.flatnonzero(hull.positive)]
+    carries = np.asarray(abs(W_map).sum(axis=1)).ravel() > 0
+    for slot in (4, 5):  # the grains below, down-left and down-right
+        below = pk.neighbours[:, slot]
+        reached = below[carries & (below >= 0)]
+        if not carries[reached].all():
+            raise SamplerInvariantError(f"metropolis: a grain below a loaded one carries nothing in {case.describe()}")
+    return carries
+
+
 class MetropolisEngine:
     """One chain of the paper's Metropolis, started from a full force vector.
 
@@ -301,20 +359,21 @@ class MetropolisEngine:
         self.qmap = qmap = QMap(case.system)
         q = qmap.q_of(start)
         W, lateral = qmap.loads_and_laterals(q)
-        scale = max(case.p1, case.p2, case.F)
-        is_movable = np.isnan(qmap.q_fixed) & (W > 1e-12 * scale)
+        n, n_lat = pk.n_grains, len(lateral)
+        # the ghost grain n stands in for a missing upper-right neighbour below the top row
+        upper_right = np.where((qmap.upper_right < 0) & (pk.layer_of > 0), n, qmap.upper_right)
+        is_movable = np.isnan(qmap.q_fixed) & _carries_load(case, setup.hull)
         movable = np.flatnonzero(is_movable).astype(np.int64)
         # p2 = 0 and F/p1 <= sqrt3/2: the q are free on [0, 1], so no lateral is checked;
         # every refresh verifies it
         check_laterals = not (case.p2 == 0 and case.F <= SQRT3 / 2 * case.p1)
-        self.state_arrays = _State(q, W, lateral, np.zeros(4, np.int64))
+        self.state_arrays = _State(np.append(q, 0.0), np.append(W, 0.0), lateral, np.zeros(4, np.int64))
         with np.errstate(divide="ignore"):
             step = proposal_scale / np.sqrt(_cone_sizes(pk, is_movable).astype(float))
-        self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, qmap.upper_right,
-                              pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), is_movable, movable,
+        self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, upper_right,
+                              pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), movable,
                               check_laterals, np.where(np.isfinite(step), step, np.inf))
-        n, n_lat = pk.n_grains, len(lateral)
-        self.scratch = _Scratch(np.empty(n), np.empty(n_lat), np.empty(n), np.zeros(pk.N + 1, np.int64),
+        self.scratch = _Scratch(np.zeros(n + 1), np.empty(n_lat), np.zeros(pk.N + 1, np.int64),
                                 np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
         self.case = case
         self.max_drift = 0.0
@@ -325,9 +384,10 @@ class MetropolisEngine:
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         s = self.state_arrays
         if self.tables.movable.size == 0:
-            accumulate_frozen(s.W, n_sweeps, batch_size, batch_sum, sum_sq)
+            accumulate_frozen(s.W[:-1], n_sweeps, batch_size, batch_sum, sum_sq)
             return
-        drift = _run_sweeps(n_sweeps, batch_size, s, self.tables, self.scratch, batch_sum, sum_sq)
+        checked = s.lateral if self.tables.check_laterals else None
+        drift = _run_sweeps(n_sweeps, batch_size, s, checked, self.tables, self.scratch, batch_sum, sum_sq)
         self.max_drift = max(self.max_drift, drift)
         if s.lateral.min() < -BALANCE_TOLERANCE or s.counts[3]:
             raise SamplerInvariantError(f"metropolis: a lateral force went negative in {self.case.describe()}")
@@ -337,4 +397,4 @@ class MetropolisEngine:
         return int(counts[0]), int(counts[1] + counts[2]), int(counts[1])
 
     def state(self):
-        return self.qmap.forces(self.state_arrays.q)
+        return self.qmap.forces(self.state_arrays.q[:-1])
