@@ -58,6 +58,9 @@ def test_exact_in_the_qmodel_regime_writes_rationals(tmp_path):
     (["sample", *CASE, "--right-wall", "piston", "--sampler", "metropolis", "--sweeps", "320"], "hitandrun"),
     (["exact", "--N", "3", "--P", "7", "--p1", "1", "--p2", "1", "--F", "1"], "exceeds"),
     (["response", "--N", "2000", "--p1", "1", "--p2", "1", "--F", "10", "--sweeps", "320"], "too large for this"),
+    (["exact", "--N", "1", "--P", "3", "--p1", "1", "--p2", "0", "--F", "1", "--mu", "-0.1"], "mu must be >= 0"),
+    (["exact", "--N", "1", "--P", "3", "--p1", "1", "--p2", "0", "--F", "1", "--mu", "nan"], "mu must be finite"),
+    (["sample", *CASE, "--mu", "0.3", "--sampler", "metropolis", "--sweeps", "320"], "cannot sample friction"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
     path = tmp_path / "out.nc"

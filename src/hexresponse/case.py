@@ -6,7 +6,7 @@ from functools import cached_property
 
 import numpy as np
 
-from .forces import ForceSystem, Loads
+from .forces import ForceSystem, Loads, make_system
 from .geometry import RIGHT_WALLS, Packing
 
 
@@ -22,15 +22,17 @@ class Case:
     p2: float
     F: float
     right_wall: str = "rigid"
+    mu: float = 0.0  # Coulomb friction between grains; 0 is the frictionless model, exactly
 
     @classmethod
-    def build(cls, N, p1, p2, F, P=None, right_wall="rigid", allow_zero_overload=False) -> Case:
-        label = f"case N={N}, P={P if P is not None else 'default'}, p1={p1}, p2={p2}, F={F}, right_wall={right_wall}"
+    def build(cls, N, p1, p2, F, P=None, right_wall="rigid", allow_zero_overload=False, mu=0.0) -> Case:
+        label = (f"case N={N}, P={P if P is not None else 'default'}, p1={p1}, p2={p2}, F={F}, right_wall={right_wall}"
+                 + (f", mu={mu}" if mu != 0 else ""))
         problems = []
         for name, value in (("N", N), ("P", P)):
             if value is not None and (isinstance(value, bool) or not isinstance(value, (int, np.integer))):
                 problems.append(f"{name} must be an integer, got {value!r}")
-        for name, value in (("p1", p1), ("p2", p2), ("F", F)):
+        for name, value in (("p1", p1), ("p2", p2), ("F", F), ("mu", mu)):
             if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
                 problems.append(f"{name} must be a number, got {value!r}")
             elif not np.isfinite(value):
@@ -45,19 +47,22 @@ class Case:
             problems.append(f"P must be odd and >= 3, got {P}")
         if p1 < 0 or p2 < 0:
             problems.append(f"pressures must be >= 0, got p1={p1}, p2={p2}")
+        if mu < 0:
+            problems.append(f"the friction coefficient mu must be >= 0, got {mu}")
         if F < 0 or (F == 0 and not allow_zero_overload):
             problems.append(f"the overload F must be > 0, got {F}")
         if right_wall not in RIGHT_WALLS:
             problems.append(f"right_wall must be one of {', '.join(RIGHT_WALLS)}, got {right_wall!r}")
         if problems:
             raise CaseError(f"{label}: " + "; ".join(problems))
-        return cls(int(N), int(P), float(p1), float(p2), float(F), right_wall)
+        return cls(int(N), int(P), float(p1), float(p2), float(F), right_wall, float(mu))
 
     @classmethod
     def from_attrs(cls, attrs) -> Case:
-        """The case a dataset or a job's parameters describe (keys N, P, p1, p2, F, right_wall)."""
+        """The case a dataset or a job's parameters describe (keys N, P, p1, p2, F, right_wall, and
+        mu, 0 where absent)."""
         return cls(int(attrs["N"]), int(attrs["P"]), float(attrs["p1"]), float(attrs["p2"]), float(attrs["F"]),
-                   str(attrs["right_wall"]))
+                   str(attrs["right_wall"]), float(attrs.get("mu", 0.0)))
 
     # cached: a packing's tables and a system's sparse matrices are built once per case
     # (cached_property writes the instance dict directly, so it works on a frozen dataclass)
@@ -71,27 +76,34 @@ class Case:
 
     @cached_property
     def system(self) -> ForceSystem:
-        return ForceSystem(self.packing, self.loads)
+        return make_system(self.packing, self.loads, self.mu)
 
     def unloaded(self) -> Case:
-        return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall)
+        return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall, self.mu)
 
     def describe(self) -> str:
         return (f"case N={self.N}, P={self.P}, p1={self.p1:g}, p2={self.p2:g}, F={self.F:g}, "
-                f"right_wall={self.right_wall}")
+                f"right_wall={self.right_wall}" + (f", mu={self.mu:g}" if self.mu else ""))
 
     @property
     def name(self) -> str:
-        """File-name stem, e.g. N20_P41_p1-1_p2-1_F10_rigid."""
-        return (f"N{self.N}_P{self.P}_p1-{self.p1:g}_p2-{self.p2:g}_F{self.F:g}_{self.right_wall}")
+        """File-name stem, e.g. N20_P41_p1-1_p2-1_F10_rigid (and _mu0.3 with friction)."""
+        return (f"N{self.N}_P{self.P}_p1-{self.p1:g}_p2-{self.p2:g}_F{self.F:g}_{self.right_wall}"
+                + (f"_mu{self.mu:g}" if self.mu else ""))
 
     def as_dict(self) -> dict:
-        return asdict(self)
+        """The case's fields; mu only where it is > 0, so frictionless jobs keep the parameters
+        (and the results) they had before friction existed."""
+        d = asdict(self)
+        if not self.mu:
+            del d["mu"]
+        return d
 
     def seed_sequence(self, seed: int, chain: int, stage: int = 0) -> np.random.SeedSequence:
         """Seeds derive from the user seed, the grid point, the chain index and the stage
         (0: pilot or fixed-length chain, 1: its error-targeted continuation, 2: its extension
-        after a second planning round, 3: the chain's dispersed start)."""
+        after a second planning round, 3: the chain's dispersed start). Friction enters only
+        where mu > 0, so frictionless seeds are those of before friction existed."""
         entropy = [int(seed), self.N, self.P, *(int(round(v * 1_000_000)) for v in (self.p1, self.p2, self.F)),
-                   RIGHT_WALLS.index(self.right_wall)]
+                   RIGHT_WALLS.index(self.right_wall)] + ([int(round(self.mu * 1_000_000))] if self.mu else [])
         return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),) + ((int(stage),) if stage else ()))

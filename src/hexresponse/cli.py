@@ -24,6 +24,8 @@ def _case_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--p2", type=float, required=True, help="top pressure")
     g.add_argument("--F", type=float, required=True, help="point overload on grain (0, (P-1)/2)")
     g.add_argument("--right-wall", choices=("rigid", "piston"), default="rigid")
+    g.add_argument("--mu", type=float, default=0.0,
+                   help="Coulomb friction between grains, |t| <= mu n (default 0: frictionless); needs hitandrun")
     p.add_argument("--out", required=True, help="netCDF file to write (atomically)")
 
 
@@ -58,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _case(args, allow_zero_overload=False) -> Case:
     return Case.build(args.N, args.p1, args.p2, args.F, P=args.P, right_wall=args.right_wall,
-                      allow_zero_overload=allow_zero_overload)
+                      allow_zero_overload=allow_zero_overload, mu=args.mu)
 
 
 def _check_sampling(args, case: Case) -> None:
@@ -101,6 +103,9 @@ def main(argv=None) -> int:
         case = _case(args)
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
+        if sampler == "metropolis" and case.mu:
+            raise SamplerError(f"{case.describe()}: the metropolis sampler cannot sample friction (its "
+                               "q-coordinates hold normal forces only); use --sampler hitandrun")
         burn_in = args.burn_in if args.burn_in is not None else args.sweeps // 10
         # before anything is built: an oversized case is refused by its estimate, in microseconds
         check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))

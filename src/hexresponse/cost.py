@@ -30,6 +30,7 @@ SWEEP_SECONDS = {"metropolis": (0.0, 1.0e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
 # its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
 # ~3N vectors), measured 7.0 s at N = 40 and 46 s at N = 80
+FRICTION_FACTORS = (2.0, 2.0, 10.0)  # memory, seconds per sweep, setup seconds, against frictionless hit-and-run
 SETUP_SECONDS = {"metropolis": (0.5, 1.0e-6, 2.0), "hitandrun": (1.0, 3.5e-4, 2.7)}  # a + b N^c
 
 
@@ -79,13 +80,16 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     N, P = case.N, case.P
     n = n_grains(N, P)
     mb = 1.0 / 2 ** 20
-    system_mb = 3 * n * 6 * SPARSE_BYTES_PER_ENTRY * mb          # A, W_map and their transposes
+    # friction: two variables per contact and three rows per grain; the hull needs an LP
+    # (docs/performance.md, "Friction"); these factors are rough, taken from N = 10 and 20
+    friction = FRICTION_FACTORS if case.mu else (1.0, 1.0, 1.0)
+    system_mb = friction[0] * 3 * n * 6 * SPARSE_BYTES_PER_ENTRY * mb          # A, W_map and their transposes
     if sampler == "hitandrun":
         v_entries = (n / 4) * (2 * N + 5 * P)
         block = 4 * (3 * N + 16) * 3 * n * BYTES_PER_ENTRY         # the iterated block and its copies
         factor = 3 * n * 8 * P * BYTES_PER_ENTRY                     # the inverse iteration's factor: bandwidth ~ 8P
-        directions_mb = v_entries * SPARSE_BYTES_PER_ENTRY * mb + 3 * N * 3 * n * BYTES_PER_ENTRY * mb
-        setup_mb = BASE_MB + system_mb + directions_mb + (block + factor) * mb
+        directions_mb = friction[0] * (v_entries * SPARSE_BYTES_PER_ENTRY * mb + 3 * N * 3 * n * BYTES_PER_ENTRY * mb)
+        setup_mb = BASE_MB + system_mb + directions_mb + friction[0] * (block + factor) * mb
     else:
         directions_mb = 0.0
         setup_mb = BASE_MB + system_mb
@@ -93,9 +97,10 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
-    sweep_seconds = _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
-    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, _power_law(SETUP_SECONDS[sampler], N),
-                        sweep_seconds, sweep_seconds * longest_chain, chains)
+    sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
+    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
+                        friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
+                        sweep_seconds * longest_chain, chains)
 
 
 def _power_law(law: tuple[float, float, float], N: int) -> float:

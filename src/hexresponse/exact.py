@@ -20,7 +20,7 @@ import scipy.linalg
 from scipy.spatial import ConvexHull, HalfspaceIntersection, QhullError
 
 from .feasibility import analyse, describe_case, in_qmodel_regime
-from .forces import ForceSystem, Loads
+from .forces import ForceSystem, Loads, make_system
 from .geometry import Packing
 from .qcoords import QMap
 
@@ -85,22 +85,25 @@ def centroid(system: ForceSystem, max_dimension: int = MAX_EXACT_DIMENSION) -> n
     return full
 
 
-def mean_load(packing: Packing, loads: Loads) -> np.ndarray:
-    system = ForceSystem(packing, loads)
+def mean_load(packing: Packing, loads: Loads, mu: float = 0.0) -> np.ndarray:
+    system = make_system(packing, loads, mu)
     return system.W(centroid(system))
 
 
-def exact_response(packing: Packing, loads: Loads, method: str = "auto") -> dict:
+def exact_response(packing: Packing, loads: Loads, method: str = "auto", mu: float = 0.0) -> dict:
     """Exact <W>, <W>_0 and G(i,j) per grain.
 
     method "centroid": the polytope centroid (any case of dimension <= 7); "qmodel": the
     q-model rationals (rigid wall, p2 = 0, F/p1 <= sqrt3/2, N <= 8); "auto": the rationals in
     their regime, else the centroid. With the rationals, "G_rational" holds them per grain
-    ("" outside the loaded triangle, where G = 0); otherwise it is None.
+    ("" outside the loaded triangle, where G = 0); otherwise it is None. With friction
+    (mu > 0) only the centroid applies.
     """
     if method not in ("auto", "centroid", "qmodel"):
         raise ValueError(f"unknown exact method {method!r}")
-    system = ForceSystem(packing, loads)
+    system = make_system(packing, loads, mu)
+    if method == "qmodel" and mu:
+        raise ValueError(f"{describe_case(system)}: the q-model rationals are frictionless; use the centroid")
     if method == "qmodel" or (method == "auto" and in_qmodel_regime(system)):
         if not in_qmodel_regime(system):
             raise ValueError(f"{describe_case(system)}: outside the q-model regime (rigid wall, p2 = 0, "
@@ -112,8 +115,8 @@ def exact_response(packing: Packing, loads: Loads, method: str = "auto") -> dict
             G_rational[g] = f"{value.numerator}/{value.denominator}"
             G[g] = float(value)
         return {"W": G * loads.F, "W0": np.zeros_like(G), "G": G, "method": "qmodel", "G_rational": G_rational}
-    W = mean_load(packing, loads)
-    W0 = mean_load(packing, loads.without_overload()) if loads.p2 > 0 else np.zeros_like(W)
+    W = mean_load(packing, loads, mu)
+    W0 = mean_load(packing, loads.without_overload(), mu) if loads.p2 > 0 else np.zeros_like(W)
     return {"W": W, "W0": W0, "G": (W - W0) / loads.F, "method": "centroid", "G_rational": None}
 
 

@@ -40,7 +40,7 @@ class InfeasibleCase(ValueError):
 def describe_case(system: ForceSystem) -> str:
     pk, ld = system.packing, system.loads
     return (f"case N={pk.N}, P={pk.P}, p1={ld.p1:g}, p2={ld.p2:g}, F={ld.F:g}, "
-            f"right_wall={pk.right_wall}")
+            f"right_wall={pk.right_wall}" + (f", mu={system.mu:g}" if system.mu else ""))
 
 
 @dataclass
@@ -63,7 +63,11 @@ def _scale(system: ForceSystem) -> float:
 
 
 def _lp(c, A_eq, b_eq, bounds, A_ub=None, b_ub=None, options=None):
-    return linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=options)
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=options)
+    if res.status == 4:  # numerical trouble, seen in HiGHS's presolve on frictional systems: solve it unreduced
+        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs",
+                      options={**(options or {}), "presolve": False})
+    return res
 
 
 def _end_grains_fail(system: ForceSystem) -> bool:
@@ -72,7 +76,7 @@ def _end_grains_fail(system: ForceSystem) -> bool:
 
 def _infeasibility_reason(system: ForceSystem) -> str:
     ld = system.loads
-    if _end_grains_fail(system):
+    if not system.mu and _end_grains_fail(system):
         return (f"the end grains of the top row cannot balance: they need p1 >= p2/sqrt3 = "
                 f"{ld.p1 - end_grain_slack(system):.4g}")
     return ("no non-negative contact forces balance every grain "
@@ -98,9 +102,9 @@ def end_grain_slack(system: ForceSystem) -> float:
 
 
 def in_qmodel_regime(system: ForceSystem) -> bool:
-    """Rigid wall, p2 = 0 and F/p1 <= sqrt3/2: no lateral can bind, every q is a state."""
+    """Rigid wall, p2 = 0 and F/p1 <= sqrt3/2, no friction: no lateral can bind, every q is a state."""
     ld = system.loads
-    return system.packing.right_wall == "rigid" and ld.p2 == 0 and ld.F <= (SQRT3 / 2) * ld.p1
+    return not system.mu and system.packing.right_wall == "rigid" and ld.p2 == 0 and ld.F <= (SQRT3 / 2) * ld.p1
 
 
 def constructed_state(system: ForceSystem, q_wish: np.ndarray | None = None, mirror: bool = True,
@@ -108,7 +112,9 @@ def constructed_state(system: ForceSystem, q_wish: np.ndarray | None = None, mir
     """A force vector with A f = b built in q-coordinates (`QMap.constructed`): its free q's
     near `q_wish` (1/2 by default), its laterals kept >= floor_fraction of the end grains'
     slack where a free q can do it. Mirror-symmetric unless `mirror` is False (the piston wall
-    needs it). Callers check its sign."""
+    needs it). Callers check its sign. With friction: the frictionless state, with t = 0."""
+    if system.mu:
+        return system.embed(constructed_state(system.frictionless, q_wish, mirror, floor_fraction))
     qmap = QMap(system)
     if q_wish is None:
         q_wish = np.full(system.packing.n_grains, 0.5)
@@ -126,7 +132,12 @@ def _lateral_variables(system: ForceSystem) -> np.ndarray:
 
 
 def decide(system: ForceSystem) -> Verdict | None:
-    """Feasibility without an LP, or None where only the LP can tell."""
+    """Feasibility without an LP, or None where only the LP can tell. With friction, a
+    frictionless state is a state (t = 0), so what is feasible without friction is feasible
+    with it; the rest (friction may balance what normal forces alone cannot) goes to the LP."""
+    if system.mu:
+        verdict = decide(system.frictionless)
+        return Verdict(True, f"frictionless {verdict.how}") if verdict is not None and verdict.feasible else None
     if _end_grains_fail(system):
         return Verdict(False, "end grains", _infeasibility_reason(system))
     if in_qmodel_regime(system):
@@ -149,7 +160,8 @@ def _cached(cache: Path | None, system: ForceSystem) -> Verdict | None:
 
 def _cache_key(system: ForceSystem) -> str:
     pk, ld = system.packing, system.loads
-    return f"N{pk.N}_P{pk.P}_p1-{ld.p1!r}_p2-{ld.p2!r}_F{ld.F!r}_{pk.right_wall}"
+    return (f"N{pk.N}_P{pk.P}_p1-{ld.p1!r}_p2-{ld.p2!r}_F{ld.F!r}_{pk.right_wall}"
+            + (f"_mu{system.mu!r}" if system.mu else ""))
 
 
 def _store(cache: Path | None, system: ForceSystem, verdict: Verdict) -> None:
@@ -188,8 +200,9 @@ def check_feasible(system: ForceSystem, cache: Path | None = None) -> Verdict:
 def constructed_hull(system: ForceSystem) -> Hull | None:
     """The hull from the constructed state, where that state is a relative-interior point:
     every lateral and wall reaction > 0, and every other force > 0 unless its grain carries
-    nothing (an unreached grain: zero in every state). None otherwise."""
-    if end_grain_slack(system) <= 0:
+    nothing (an unreached grain: zero in every state). None otherwise, and always with
+    friction, which can carry load where normal forces cannot (the LP finds where)."""
+    if system.mu or end_grain_slack(system) <= 0:
         return None
     f = constructed_state(system)
     pk = system.packing

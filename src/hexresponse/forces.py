@@ -1,10 +1,23 @@
 """The equilibrium system A f = b over contact forces and wall and floor reactions.
 
-Unknowns, in this order: every grain-grain contact force (compressive, >= 0), the
-right-wall reaction of every row (rigid wall only), the floor reaction of every
-grain of layer N. The left piston (p1 on every row), a piston right wall (p1) and
-the top loads W_ext(j) = p2 + F delta(j, j0) are known and sit in b.
+Frictionless (`ForceSystem`). Unknowns, in this order: every grain-grain contact force
+(compressive, >= 0), the right-wall reaction of every row (rigid wall only), the floor
+reaction of every grain of layer N. The left piston (p1 on every row), a piston right wall
+(p1) and the top loads W_ext(j) = p2 + F delta(j, j0) are known and sit in b.
 Row 2g of A is the x balance of grain g, row 2g+1 its y balance.
+
+Frictional (`FrictionalForceSystem`, Coulomb coefficient mu > 0 between grains; walls and
+floor stay frictionless). A contact carries a normal force n >= 0 and a tangential force t
+with |t| <= mu n. Writing n = a + c and t = mu (a - c), the two inequalities become a >= 0 and
+c >= 0: the contact force is a non-negative combination of the two edges of its friction cone,
+u + mu tau and u - mu tau (u the unit normal from grain a to grain b, tau = u turned by +90
+degrees). The map (n, t) -> (a, c) is linear, so the uniform measure in (n, t) is uniform in
+(a, c), and the polytope keeps the form {x >= 0 : A x = b}. Unknowns: (a, c) of every contact,
+then the wall and floor reactions as above. Rows 3g, 3g+1 and 3g+2 of A are grain g's x, y
+and torque balance. The tangential force acts at the contact point, half a diameter from each
+centre, and turns both grains the same way: its torque about either centre is -t/2, so each
+grain's tangential forces sum to zero. Loads, walls and the floor act through the centres or
+normally, and carry no torque.
 """
 from __future__ import annotations
 
@@ -35,11 +48,36 @@ class Loads:
 
 
 class ForceSystem:
-    """Sparse equilibrium system of one packing under given loads."""
+    """Sparse equilibrium system of one packing under given loads, without friction."""
+
+    mu = 0.0
+    vars_per_contact = 1
 
     def __init__(self, packing: Packing, loads: Loads):
         self.packing = packing
         self.loads = loads
+
+    @property
+    def frictionless(self) -> ForceSystem:
+        """The same packing and loads without friction (itself here)."""
+        return self
+
+    def contact_variables(self, contact) -> np.ndarray:
+        """The variables of contact(s) `contact`: (..., vars_per_contact) int64."""
+        c = np.asarray(contact, dtype=np.int64)
+        return c[..., None] * self.vars_per_contact + np.arange(self.vars_per_contact)
+
+    def normal_forces(self, f: np.ndarray) -> np.ndarray:
+        """(n_contacts,) the normal force of every grain-grain contact."""
+        return f[:self.n_contacts]
+
+    def tangential_forces(self, f: np.ndarray) -> np.ndarray:
+        """(n_contacts,) the tangential force of every contact (0 without friction)."""
+        return np.zeros(self.n_contacts)
+
+    def embed(self, f: np.ndarray) -> np.ndarray:
+        """A frictionless state (of `frictionless`) as a state of this system."""
+        return f
 
     # --- variable layout ---------------------------------------------------
     @property
@@ -55,14 +93,18 @@ class ForceSystem:
         return self.packing.row_length(self.packing.N)
 
     @property
+    def n_contact_vars(self) -> int:
+        return self.vars_per_contact * self.n_contacts
+
+    @property
     def n_vars(self) -> int:
-        return self.n_contacts + self.n_wall + self.n_floor
+        return self.n_contact_vars + self.n_wall + self.n_floor
 
     def wall_var(self, i: int) -> int:
-        return self.n_contacts + i
+        return self.n_contact_vars + i
 
     def floor_var(self, j: int) -> int:
-        return self.n_contacts + self.n_wall + j
+        return self.n_contact_vars + self.n_wall + j
 
     @cached_property
     def variable_names(self) -> list[str]:
@@ -151,6 +193,122 @@ class ForceSystem:
             out[first, 2] = self.loads.p1
             out[last, 3] = f[self.wall_var(i)] if self.n_wall else self.loads.p1
         return out
+
+
+class FrictionalForceSystem(ForceSystem):
+    """The equilibrium system with Coulomb friction mu > 0 between grains (module docstring):
+    variables (a, c) per contact, n = a + c, t = mu (a - c); three rows per grain."""
+
+    vars_per_contact = 2
+
+    def __init__(self, packing: Packing, loads: Loads, mu: float):
+        if not mu > 0:
+            raise ValueError(f"a frictional system needs mu > 0, got {mu!r}")
+        super().__init__(packing, loads)
+        self.mu = float(mu)
+
+    @cached_property
+    def frictionless(self) -> ForceSystem:
+        return ForceSystem(self.packing, self.loads)
+
+    @cached_property
+    def variable_names(self) -> list[str]:
+        pk = self.packing
+        names = []
+        for a, b in pk.contacts:
+            pair = f"({pk.layer_of[a]},{pk.column_of[a]})-({pk.layer_of[b]},{pk.column_of[b]})"
+            names += [f"contact {pair} cone edge +", f"contact {pair} cone edge -"]
+        names += [f"right wall on row {i}" for i in range(self.n_wall)]
+        names += [f"floor under ({pk.N},{j})" for j in range(self.n_floor)]
+        return names
+
+    def _edges(self) -> tuple[np.ndarray, np.ndarray]:
+        """(n_contacts, 2) the friction cone's two edges, u + mu tau and u - mu tau."""
+        u = self.packing.contact_unit
+        tau = np.stack([-u[:, 1], u[:, 0]], axis=1)
+        return u + self.mu * tau, u - self.mu * tau
+
+    @cached_property
+    def A(self) -> sp.csr_matrix:
+        pk = self.packing
+        plus, minus = self._edges()
+        rows, cols, vals = [], [], []
+        for c, (a, b) in enumerate(pk.contacts):
+            for grain, sign in ((b, 1.0), (a, -1.0)):
+                for k, edge in enumerate((plus[c], minus[c])):
+                    rows += [3 * grain, 3 * grain + 1]
+                    cols += [2 * c + k] * 2
+                    vals += [sign * edge[0], sign * edge[1]]
+                # torque -t/2 on both grains, t = mu (a - c): sum of t = 0
+                rows += [3 * grain + 2] * 2
+                cols += [2 * c, 2 * c + 1]
+                vals += [self.mu, -self.mu]
+        for i in range(self.n_wall):
+            rows.append(3 * (pk.row_start[i + 1] - 1))
+            cols.append(self.wall_var(i))
+            vals.append(-1.0)
+        for j in range(self.n_floor):
+            rows.append(3 * pk.grain_index(pk.N, j) + 1)
+            cols.append(self.floor_var(j))
+            vals.append(1.0)
+        return sp.csr_matrix((vals, (rows, cols)), shape=(3 * pk.n_grains, self.n_vars))
+
+    @cached_property
+    def b(self) -> np.ndarray:
+        frictionless = ForceSystem.b.func(self).reshape(-1, 2)
+        return np.hstack([frictionless, np.zeros((self.packing.n_grains, 1))]).ravel()
+
+    @cached_property
+    def W_map(self) -> sp.csr_matrix:
+        """W(g): the downward force g exerts through its lower contacts (normal and tangential
+        parts), or the floor reaction in layer N. The sum rule holds because the walls are
+        frictionless."""
+        pk = self.packing
+        plus, minus = self._edges()
+        rows, cols, vals = [], [], []
+        for g in range(pk.n_grains):
+            if pk.layer_of[g] == pk.N:
+                rows.append(g)
+                cols.append(self.floor_var(pk.column_of[g]))
+                vals.append(1.0)
+                continue
+            for slot in (4, 5):
+                c = pk.contact_of_slot[g, slot]
+                if c >= 0:  # g is grain a of the contact: the force on b below is a (u + mu tau) + c (u - mu tau)
+                    rows += [g, g]
+                    cols += [2 * c, 2 * c + 1]
+                    vals += [-plus[c, 1], -minus[c, 1]]
+        return sp.csr_matrix((vals, (rows, cols)), shape=(pk.n_grains, self.n_vars))
+
+    def normal_forces(self, f: np.ndarray) -> np.ndarray:
+        ac = f[:self.n_contact_vars].reshape(-1, 2)
+        return ac[:, 0] + ac[:, 1]
+
+    def tangential_forces(self, f: np.ndarray) -> np.ndarray:
+        ac = f[:self.n_contact_vars].reshape(-1, 2)
+        return self.mu * (ac[:, 0] - ac[:, 1])
+
+    def embed(self, f: np.ndarray) -> np.ndarray:
+        """A frictionless state as a frictional one: t = 0, so a = c = n/2."""
+        out = np.zeros(self.n_vars)
+        n = f[:self.n_contacts]
+        out[0:self.n_contact_vars:2] = n / 2
+        out[1:self.n_contact_vars:2] = n / 2
+        out[self.n_contact_vars:] = f[self.n_contacts:]
+        return out
+
+    def grain_forces(self, f: np.ndarray) -> np.ndarray:
+        """(n_grains, 6) the normal parts of F1..F6 (the tangential ones: `tangential_forces`)."""
+        return ForceSystem.grain_forces(self, self.frictionless_view(f))
+
+    def frictionless_view(self, f: np.ndarray) -> np.ndarray:
+        """The normal forces and reactions laid out as a frictionless state (not balanced)."""
+        return np.concatenate([self.normal_forces(f), f[self.n_contact_vars:]])
+
+
+def make_system(packing: Packing, loads: Loads, mu: float = 0.0) -> ForceSystem:
+    """The equilibrium system of a packing: frictionless for mu = 0 (exactly today's), else Coulomb."""
+    return ForceSystem(packing, loads) if mu == 0 else FrictionalForceSystem(packing, loads, mu)
 
 
 # --- classes of contacts for the distribution of contact forces P(f) --------------------------

@@ -26,7 +26,7 @@ from .layout import Layout
 from .samplers import default_sampler, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
-CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall")
+CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
 TARGET_KEYS = ("target_abs_err", "target_rel_err", "target_ess")  # any of them makes chain lengths planned
 PILOT_BATCHES = 32
 
@@ -184,7 +184,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     for n, entry in enumerate(config["cases"]):
         try:
             case = Case.build(entry["N"], entry["p1"], entry["p2"], entry["F"], P=entry.get("P"),
-                              right_wall=entry.get("right_wall", "rigid"))
+                              right_wall=entry.get("right_wall", "rigid"), mu=entry.get("mu", 0.0))
         except CaseError as err:
             raise ConfigError(f"config case #{n + 1}: {err}") from None
         label = f"config case #{n + 1} ({case.describe()})"
@@ -192,6 +192,9 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
         if sampler == "metropolis" and case.right_wall != "rigid":
             raise ConfigError(f"{label}: metropolis samples the rigid wall only; use hitandrun")
+        if sampler == "metropolis" and case.mu:
+            raise ConfigError(f"{label}: metropolis cannot sample friction (its q-coordinates hold normal forces "
+                              "only); use hitandrun, or sampler: auto")
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)

@@ -87,7 +87,7 @@ def response_dataset(case: Case, W, W_err, W0, W0_err, attrs: dict, extra_vars: 
         "z": ("i", np.arange(pk.N + 1) / pk.N, _cf("z")),
     }
     base = {"N": pk.N, "P": pk.P, "p1": case.p1, "p2": case.p2, "F": case.F,
-            "right_wall": case.right_wall, "X0": pk.X0}
+            "right_wall": case.right_wall, "mu": case.mu, "X0": pk.X0}
     return xr.Dataset(data, coords=coords, attrs={**base, **attrs})
 
 

@@ -313,7 +313,7 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
 def exact_dataset(case: Case, history: str | None = None) -> xr.Dataset:
     """The exact response as a dataset; in the q-model regime it also holds the rationals,
     as strings "p/q" on the (i, j) grid ("" where G = 0 or no grain exists)."""
-    result = exact_response(case.packing, case.loads)
+    result = exact_response(case.packing, case.loads, mu=case.mu)
     zeros = np.zeros(case.packing.n_grains)
     attrs = provenance(history, sampler="exact", sweeps=0, chains=0, seed=0, rhat_max=1.0, ess_min=float("inf"),
                        ess_bulk_min=float("inf"), ess_tail_min=float("inf"), converged=1,

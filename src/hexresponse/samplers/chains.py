@@ -25,8 +25,8 @@ log = logging.getLogger(__name__)
 
 def default_sampler(case: Case) -> str:
     """The fastest validated sampler for the case (measured in docs/performance.md):
-    the paper's Metropolis with p2 = 0, hit-and-run under pressure and for the piston."""
-    return "metropolis" if case.right_wall == "rigid" and case.p2 == 0 else "hitandrun"
+    the paper's Metropolis with p2 = 0, hit-and-run under pressure, for the piston and with friction."""
+    return "metropolis" if case.right_wall == "rigid" and case.p2 == 0 and not case.mu else "hitandrun"
 
 
 @dataclass
@@ -129,7 +129,6 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     # P(f): one snapshot of the contact forces after every production kernel call. The calls
     # fall where the chunk puts them, which depends on the case only, so this is reproducible.
     classes = force_classes(case.packing)
-    n_contacts = classes.shape[1]
     force_counts = np.zeros((classes.shape[0], FORCE_BINS + 1), dtype=np.int64)
     snapshots = 0
     for b in range(n_batches):
@@ -137,7 +136,7 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
         while left:
             step = min(chunk, left)
             engine.sweep(step, step, batch_sum[b:b + 1], sum_sq)
-            force_histogram(engine.state()[:n_contacts], classes, force_counts)
+            force_histogram(case.system.normal_forces(engine.state()), classes, force_counts)
             snapshots += 1
             left -= step
             done += step

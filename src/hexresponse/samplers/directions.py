@@ -29,7 +29,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..feasibility import Hull
+from ..feasibility import Hull, analyse
 from ..forces import ForceSystem
 from .base import SamplerInvariantError
 
@@ -85,11 +85,12 @@ def _reactions_of_grain(system: ForceSystem) -> dict[int, list[int]]:
 
 
 def _local_support(system: ForceSystem, positive: np.ndarray, grains: set[int], reactions: dict) -> np.ndarray:
-    """The forces that can be positive among the contacts between `grains` and their wall and
-    floor reactions, sorted."""
+    """The variables that can be positive among the contacts between `grains` (both cone
+    edges of a frictional contact) and their wall and floor reactions, sorted."""
     pk = system.packing
     nb, slot = pk.neighbours, pk.contact_of_slot
-    support = {int(slot[a, k]) for a in grains for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in grains}
+    contacts = [int(slot[a, k]) for a in grains for k in range(6) if nb[a, k] >= 0 and int(nb[a, k]) in grains]
+    support = {int(v) for v in system.contact_variables(contacts).ravel()}
     support.update(v for a in grains for v in reactions.get(a, []))
     return np.array(sorted(v for v in support if positive[v]), dtype=np.int64)
 
@@ -362,3 +363,76 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
                         int(v.shape[0]), int(n_boundary), int(strips.shape[0]))
+
+
+FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 variables, 6 self-stresses in the bulk
+
+
+def frictional_direction_set(hull: Hull, with_global_modes: bool = True,
+                             radius: int = FRICTION_PATCH_RADIUS) -> DirectionSet:
+    """Directions for the frictional system: around every grain, an orthonormal basis of the
+    self-stresses supported on the contacts within `radius` of it (normal and tangential
+    parts together, torque balanced), stored as the patch group; the frictionless V and wall
+    strip modes with t = 0 (`_embedded`), unless `with_global_modes` is False; and the dense
+    complement of the patch modes' span in the null space, so that the set spans it and the
+    sampler is exact."""
+    system = hull.system
+    pk = system.packing
+    pos = np.flatnonzero(hull.positive)
+    A = system.A.tocsc()
+    A_sparse = system.A[:, pos].tocsr()
+    reactions = _reactions_of_grain(system)
+    reduced = np.cumsum(hull.positive) - 1
+    nb = pk.neighbours
+    cols, vals = [], []
+    for g in range(pk.n_grains):
+        patch, frontier = {g}, {g}
+        for _ in range(radius):
+            frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
+            patch |= frontier
+        support, basis = _local_null_space(system, A, hull.positive, patch, reactions)
+        for mode in basis.T:
+            keep = np.abs(mode) > 1e-12
+            cols.append(reduced[support[keep]])
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+    local = _stack_rows(cols, vals, len(pos))
+    empty = sp.csr_matrix((0, len(pos)))
+    v, strips = ((_embedded(modes(system.frictionless, frictionless.positive), frictionless, hull)
+                  if with_global_modes else empty)
+                 for modes in (v_modes, strip_modes) for frictionless in [analyse(system.frictionless)])
+    for name, modes in (("frictional patch mode", local), ("V mode", v), ("strip mode", strips)):
+        if modes.shape[0]:
+            residual = abs(A_sparse @ modes.T).max()
+            if not residual < 1e-9:
+                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+    boundary = boundary_modes(A_sparse, local)
+    boundary[np.abs(boundary) < 1e-13] = 0.0
+    n_boundary = boundary.shape[1]
+    all_dirs = sp.vstack([local, v, strips, sp.csr_matrix(boundary.T)]).tocsr()
+    all_dirs.sort_indices()
+    return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
+                        all_dirs.data.astype(np.float64), 0, int(local.shape[0]), int(v.shape[0]), int(n_boundary),
+                        int(strips.shape[0]))
+
+
+def _embedded(modes: sp.csr_matrix, frictionless: Hull, hull: Hull) -> sp.csr_matrix:
+    """Frictionless self-stresses (rows over `frictionless`'s positive variables) as frictional
+    ones with t = 0: a = c = n/2 on every contact, the reactions unchanged. They balance every
+    grain's forces, and its torque trivially; they carry the V and wall strip modes' global
+    mixing over to friction."""
+    system = hull.system
+    full = sp.csr_matrix((modes.data, frictionless.positive.nonzero()[0][modes.indices], modes.indptr),
+                         shape=(modes.shape[0], system.frictionless.n_vars))
+    n_c = system.n_contacts
+    contact, reaction = full[:, :n_c].tocoo(), full[:, n_c:].tocoo()
+    rows = np.concatenate([contact.row, contact.row, reaction.row])
+    cols = np.concatenate([2 * contact.col, 2 * contact.col + 1, system.n_contact_vars + reaction.col])
+    vals = np.concatenate([contact.data / 2, contact.data / 2, reaction.data])
+    embedded = sp.csr_matrix((vals, (rows, cols)), shape=(modes.shape[0], system.n_vars))
+    if embedded.nnz and not hull.positive[embedded.indices].all():
+        raise SamplerInvariantError("an embedded frictionless mode leaves the frictional polytope's support")
+    reduced = np.cumsum(hull.positive) - 1
+    out = sp.csr_matrix((embedded.data, reduced[embedded.indices], embedded.indptr),
+                        shape=(modes.shape[0], int(hull.positive.sum())))
+    norms = np.sqrt(np.asarray(out.multiply(out).sum(axis=1)).ravel())
+    return sp.diags(1.0 / np.where(norms > 0, norms, 1.0)) @ out

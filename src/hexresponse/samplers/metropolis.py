@@ -355,6 +355,9 @@ class MetropolisEngine:
         if case.right_wall != "rigid":
             raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
                                "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
+        if case.mu:
+            raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) cannot "
+                               "sample friction (q-coordinates hold normal forces only); use --sampler hitandrun")
         pk = case.packing
         self.qmap = qmap = QMap(case.system)
         q = qmap.q_of(start)

@@ -10,7 +10,7 @@ from ..case import Case
 from ..feasibility import Hull, analyse
 from ..io import atomic_file
 from .base import SamplerError
-from .directions import DirectionSet, direction_set
+from .directions import DirectionSet, direction_set, frictional_direction_set
 
 
 @dataclass
@@ -23,10 +23,13 @@ class Setup:
 
 def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     """The setup of `case` for `sampler`. `options` choose the hit-and-run directions
-    (with_v_modes, with_local_modes): the benchmarks use them to measure each kind's gain."""
+    (with_v_modes, with_local_modes, with_strip_modes; with friction, with_global_modes): the
+    benchmarks use them to measure each kind's gain."""
     hull = analyse(case.system)
     directions = None
-    if sampler == "hitandrun":
+    if sampler == "hitandrun" and case.mu:
+        directions = frictional_direction_set(hull, (options or {}).get("with_global_modes", True))
+    elif sampler == "hitandrun":
         options = options or {}
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True))

@@ -1,0 +1,63 @@
+"""Frictional hit-and-run: cost and mixing against the frictionless sampler, side by side.
+
+Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
+For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
+and for friction with and without the embedded frictionless V and strip modes, it runs
+`chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
+the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
+the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from hexresponse.case import Case
+from hexresponse.feasibility import dispersed_point
+from hexresponse.samplers import prepare, run_chain
+from hexresponse.statistics import converged, summarise
+
+REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
+
+
+def _measure(case: Case, options: dict, sweeps: int, chains: int) -> dict:
+    cpu0 = time.process_time()
+    setup = prepare(case, "hitandrun", options)
+    setup_cpu = time.process_time() - cpu0
+    results = []
+    for k in range(chains):
+        start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, k, 3)))
+        results.append(run_chain(case, "hitandrun", sweeps, sweeps // 10, 256, 1, k, start=start, setup=setup))
+    cpu = sum(r.cpu_seconds for r in results)
+    summary = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                        results[0].batch_size)
+    verdict = converged(summary)
+    return {"setup": setup_cpu, "us": 1e6 * cpu / (chains * sweeps), "rhat": verdict.rhat_max,
+            "ess": verdict.ess_bulk_min, "fom": verdict.ess_bulk_min / cpu, "dirs": setup.directions.sizes}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--N", type=int, default=10)
+    parser.add_argument("--sweeps", type=int, default=8192)
+    parser.add_argument("--chains", type=int, default=4)
+    args = parser.parse_args()
+    print(f"N = {args.N}, {args.chains} chains x {args.sweeps} sweeps, dispersed starts")
+    print(f"{'regime':<9} {'mu':>4} {'directions':<22} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
+          f"{'ESS min':>8} {'FOM':>8}")
+    for regime, (p1, p2, F) in REGIMES.items():
+        rows = [(0.0, "frictionless", {})]
+        rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
+                 (("local + V + strips", {}), ("local only", {"with_global_modes": False}))]
+        for mu, label, opts in rows:
+            m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
+            print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "
+                  f"{m['ess']:>8.0f} {m['fom']:>8.1f}", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,135 @@
+"""Coulomb friction: the system, its exact centroids on tiny packings, and the sampler against them."""
+import numpy as np
+import pytest
+import scipy.sparse as sp
+
+from hexresponse.case import Case
+from hexresponse.exact import exact_response
+from hexresponse.feasibility import analyse, constructed_state
+from hexresponse.forces import ForceSystem, FrictionalForceSystem
+from hexresponse.samplers import prepare, run_chain
+from hexresponse.statistics import summarise
+
+
+def test_mu_zero_is_the_frictionless_model_exactly():
+    frictionless = Case.build(3, 2.0, 0.0, 1.0)
+    zero = Case.build(3, 2.0, 0.0, 1.0, mu=0.0)
+    assert type(zero.system) is ForceSystem and zero == frictionless
+    assert zero.name == frictionless.name and "mu" not in zero.as_dict()
+    assert zero.seed_sequence(1, 0).entropy == frictionless.seed_sequence(1, 0).entropy
+    a, b = (exact_response(c.packing, c.loads, "centroid", mu=c.mu)["G"] for c in (frictionless, zero))
+    assert a.tobytes() == b.tobytes()
+    rough = Case.build(3, 2.0, 0.0, 1.0, mu=0.3)
+    assert rough.name.endswith("_mu0.3")
+    assert rough.seed_sequence(1, 0).entropy != frictionless.seed_sequence(1, 0).entropy
+
+
+@pytest.mark.parametrize("wall", ["rigid", "piston"])
+def test_a_frictionless_state_is_a_frictional_one_and_the_rows_balance_force_and_torque(wall):
+    case = Case.build(4, 1.0, 1.0, 2.0, P=9, right_wall=wall, mu=0.4)
+    system = case.system
+    assert isinstance(system, FrictionalForceSystem)
+    assert system.A.shape == (3 * case.packing.n_grains, system.n_vars)
+    frictionless = constructed_state(system.frictionless)
+    state = system.embed(frictionless)
+    assert np.abs(system.A @ state - system.b).max() < 1e-12
+    assert np.allclose(system.W(state), system.frictionless.W(frictionless), atol=1e-12)
+    assert np.allclose(system.normal_forces(state), frictionless[:system.n_contacts])
+    assert np.abs(system.tangential_forces(state)).max() == 0.0
+    # a pure tangential pair on one contact: its torque rows see t, its force rows the tangent
+    x = np.zeros(system.n_vars)
+    x[0], x[1] = 1.0, 0.0  # a = 1, c = 0: n = 1, t = mu
+    a, b = case.packing.contacts[0]
+    torque = (system.A @ x).reshape(-1, 3)[:, 2]
+    assert torque[a] == pytest.approx(system.mu) and torque[b] == pytest.approx(system.mu)
+    assert system.tangential_forces(x)[0] == pytest.approx(system.mu) and system.normal_forces(x)[0] == 1.0
+
+
+# exact centroids (dimension <= 7), G on the layers below the top one, left to right
+EXACT = [
+    # (N, P, p1, p2, F, wall, mu, G rows)
+    (1, 3, 1.0, 1.0, 1.0, "rigid", 0.3, [[0.6057, 0.3943]]),
+    (1, 3, 1.0, 1.0, 1.0, "rigid", 1.0, [[0.4592, 0.5408]]),
+    (1, 3, 1.0, 1.0, 1.0, "piston", 1.0, [[0.5, 0.5]]),
+    (1, 5, 2.0, 0.0, 1.0, "rigid", 1.0, [[0.3344, 0.1656, 0.1656, 0.3344]]),
+    (1, 5, 2.0, 0.0, 1.0, "piston", 1.0, [[0.3189, 0.1811, 0.1811, 0.3189]]),
+    (2, 5, 2.0, 0.0, 1.0, "rigid", 0.3, [[0.0, 0.5, 0.5, 0.0], [0.0, 0.2604, 0.4792, 0.2604, 0.0]]),
+    (2, 5, 2.0, 0.0, 1.0, "piston", 0.3, [[0.0, 0.5, 0.5, 0.0], [0.0, 0.2498, 0.5005, 0.2498, 0.0]]),
+]
+
+
+@pytest.mark.parametrize("N,P,p1,p2,F,wall,mu,rows", EXACT)
+def test_exact_frictional_centroids_and_the_sum_rule(N, P, p1, p2, F, wall, mu, rows):
+    case = Case.build(N, p1, p2, F, P=P, right_wall=wall, mu=mu)
+    G = exact_response(case.packing, case.loads, "centroid", mu=mu)["G"]
+    pk = case.packing
+    for i in range(N + 1):
+        assert G[pk.row_start[i]:pk.row_start[i + 1]].sum() == pytest.approx(1.0, abs=1e-12)
+    for i, row in enumerate(rows, start=1):
+        assert np.allclose(G[pk.row_start[i]:pk.row_start[i + 1]], row, atol=6e-5)
+    if wall == "piston":  # mirror symmetry survives friction
+        for i in range(N + 1):
+            row = G[pk.row_start[i]:pk.row_start[i + 1]]
+            assert np.allclose(row, row[::-1], atol=1e-9)
+
+
+def test_the_frictionless_limit_is_singular_under_pressure_and_regular_without():
+    """mu -> 0: the centroids converge, but under pressure to a limit other than mu = 0. The
+    frictional polytope is a slab around the frictionless one whose thickness (the tangential
+    freedom, ~mu n) varies along it, so the limit weighs the frictionless states unequally. At
+    p2 = 0 here the limit is the frictionless response."""
+    def layer1(case):
+        G = exact_response(case.packing, case.loads, "centroid", mu=case.mu)["G"]
+        return G[case.packing.row_start[1]:case.packing.row_start[2]]
+
+    pressure = [layer1(Case.build(1, 1.0, 1.0, 1.0, P=3, mu=mu)) for mu in (0.0, 1e-3, 1e-5)]
+    assert np.allclose(pressure[1], pressure[2], atol=1e-5)
+    assert abs(pressure[2][0] - pressure[0][0]) > 0.04  # 0.7254 against 0.6830
+    bare = [exact_response(c.packing, c.loads, "centroid", mu=c.mu)["G"]
+            for c in (Case.build(2, 2.0, 0.0, 1.0, P=5, mu=mu) for mu in (0.0, 1e-4))]
+    assert np.allclose(bare[0], bare[1], atol=1e-4)
+
+
+@pytest.mark.parametrize("N,P", [(1, 5), (2, 5)])
+def test_friction_spreads_load_beyond_the_triangle_only_above_tan_30_degrees(N, P):
+    """With p2 = 0 a grain outside the loaded triangle can carry load only if a friction cone
+    reaches past 30 degrees from a contact normal, mu > 1/sqrt3 = 0.577."""
+    def carrying(mu):
+        case = Case.build(N, 2.0, 0.0, 1.0, P=P, mu=mu)
+        hull = analyse(case.system)
+        return int((np.asarray(abs(case.system.W_map[:, hull.positive]).sum(axis=1)).ravel() > 0).sum())
+
+    frictionless = carrying(0.0)
+    assert carrying(0.3) == carrying(0.57) == frictionless
+    assert carrying(0.58) > frictionless and carrying(1.0) == carrying(0.58)
+
+
+@pytest.mark.parametrize("N,P,p1,p2,F,wall,mu,rows", EXACT)
+def test_frictional_hitandrun_matches_the_exact_centroid(N, P, p1, p2, F, wall, mu, rows):
+    case = Case.build(N, p1, p2, F, P=P, right_wall=wall, mu=mu)
+    exact = exact_response(case.packing, case.loads, "centroid", mu=mu)
+    for target, W_exact in ((case, exact["W"]), (case.unloaded(), exact["W0"])):
+        if target.F == 0 and p2 == 0:
+            continue
+        setup = prepare(target, "hitandrun")
+        results = [run_chain(target, "hitandrun", 16000, 1600, 64, 11, c, setup=setup) for c in range(4)]
+        s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                      results[0].batch_size)
+        inf = s.informative
+        assert inf.sum() >= 2 and max(r.max_drift for r in results) < 1e-9
+        z = (s.mean[inf] - W_exact[inf]) / s.err[inf]
+        assert np.abs(z).max() <= 4.0, f"{target.describe()}: worst z = {np.abs(z).max():.2f}"
+        assert np.allclose(s.mean[~inf], W_exact[~inf], atol=1e-9 * max(p1, p2, F))
+
+
+def test_frictional_directions_span_the_null_space_and_are_self_stresses():
+    case = Case.build(3, 1.0, 1.0, 2.0, P=7, mu=0.5)
+    setup = prepare(case, "hitandrun")
+    d = setup.directions
+    assert d.n_patch > 0 and d.n_v > 0
+    pos = np.flatnonzero(setup.hull.positive)
+    A = case.system.A[:, pos].toarray()
+    dirs = sp.csr_matrix((d.values, d.indices, d.indptr), shape=(d.n_directions, pos.size)).toarray()
+    assert np.abs(A @ dirs.T).max() < 1e-9
+    null = pos.size - np.linalg.matrix_rank(A)
+    assert np.linalg.matrix_rank(dirs) == null
