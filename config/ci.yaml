@@ -29,6 +29,11 @@ cases:
   - {N: 8, p1: 2, p2: 0, F: 6, right_wall: piston}
   - {N: 8, p1: 1, p2: 1, F: 10, right_wall: piston}
   - {N: 6, P: 25, p1: 1, p2: 1, F: 10}
+  # Fig 9 at N = 4: friction (p1 = 3, so that the frictionless case stays out of Fig 3)
+  - {N: 4, p1: 3, p2: 0, F: 1}
+  - {N: 4, p1: 3, p2: 0, F: 1, mu: 1}
+  - {N: 4, p1: 1, p2: 1, F: 3}
+  - {N: 4, p1: 1, p2: 1, F: 3, mu: 1}
 
 analysis:
   interior_depths: [0.5]
@@ -41,3 +46,4 @@ figures:
   fig4: {p: 1, F_over_p: [5, 10], profile_F_over_p: 10, layers: [1, 2, 4, 5]}
   fig6: {N: 8, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}
   fig8: {N: 6, p2: 1, F_over_p2: 10, p1_over_p2: [1]}
+  fig9: {N: 4, mu: [0, 1], p2_zero: {p1: 3, F: 1}, pressure: {p: 1, F_over_p: 3}}

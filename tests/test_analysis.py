@@ -172,3 +172,20 @@ def test_penetration_reports_every_case_and_side():
     assert side["decay"]["fits"]["A exp(-i/l) + B"]["l"] == pytest.approx(5.0, rel=1e-6)
     rows = penetration_table(result)
     assert {r["side"] for r in rows} == {"left", "right"} and len(rows) == 2 * (3 + 1)
+
+
+def test_the_friction_numbers_are_read_at_z_one_half():
+    from hexresponse.analysis import contrast, friction
+    from hexresponse.case import Case
+    from hexresponse.response import exact_dataset
+
+    case = Case.build(4, 2.0, 0.0, 1.0)
+    ds = exact_dataset(case)
+    (row,) = friction([ds])["cases"]
+    pk = case.packing
+    edges = [ds.G.values[2, pk.edge_column(2, side)] for side in ("left", "right")]
+    assert row["regime"] == "p2 = 0" and row["layer"] == 2 and row["mu"] == 0.0
+    assert row["edge"] == pytest.approx(np.mean(edges)) and row["edge"] > 0
+    assert row["contrast"] == pytest.approx(np.mean([contrast(ds, 2, s)[0] for s in ("left", "right")]))
+    assert row["centre"] == pytest.approx(ds.G.values[2, pk.grain_index(2, pk.j0) - pk.row_start[2]])
+    assert np.isnan(row["width"])  # a 3-grain window needs layers 8 and deeper

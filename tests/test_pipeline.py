@@ -110,6 +110,25 @@ def test_fig6_and_the_width_check_name_a_missing_case():
         width_check_cases(runs_from_config(c, feasibility=False), c["analysis"]["width_check"])
 
 
+def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured():
+    from hexresponse.figure_registry import wanted
+
+    extended = yaml.safe_load((ROOT / "config" / "extended.yaml").read_text())
+    runs = runs_from_config(extended, feasibility=False)
+    groups = figure_groups(runs, extended["figures"])
+    by_name = {r.name: r for r in runs}
+    assert len(groups["fig9"]) == 10
+    assert sorted(by_name[n].case.mu for n in groups["fig9"]) == [0, 0, 0.1, 0.1, 0.3, 0.3, 0.5, 0.5, 1, 1]
+    assert all(not by_name[n].case.mu for g in ("fig3", "fig4a", "fig4b", "fig6", "fig8") for n in groups[g])
+    assert all(by_name[n].sampler == "hitandrun" for n in groups["fig9"] if by_name[n].case.mu)
+    assert "fig9_friction" in [e.name for e in wanted(extended)]
+    assert "fig9_friction" not in [e.name for e in wanted(PAPER)] and "fig9" not in PAPER["figures"]
+    c = copy.deepcopy(extended)
+    c["cases"] = [x for x in c["cases"] if x.get("mu") != 0.5 or x["p2"] == 0]
+    with pytest.raises(ConfigError, match=r"fig9 compares friction.*{N: 20, p1: 1, p2: 1, F: 10, mu: 0.5}"):
+        figure_groups(runs_from_config(c, feasibility=False), c["figures"])
+
+
 def test_missing_figure_cases_give_a_clear_message():
     c = copy.deepcopy(CI)
     c["cases"] = [x for x in c["cases"] if x["p2"] == 0]

@@ -587,3 +587,55 @@ def force_distribution_table(result: dict) -> list[dict]:
              "f_fitted": f"{v['f_min']:g}-{v['f_max']:g}", "P_trusted_min": v["P_trusted_min"],
              "chains": v["chains"], "converged": c["converged"]}
             for c in result["cases"] for name, v in c["classes"].items()]
+
+
+FRICTION_DEPTH = 0.5  # the layer where Fig 9's edge, contrast and width are compared
+
+
+def _layer_value(ds: xr.Dataset, i: int, side: str) -> tuple[float, float]:
+    """(G, its error) on the lattice direction `side` at layer i."""
+    pk = Case.from_attrs(ds.attrs).packing
+    j = pk.edge_column(i, side)
+    return float(ds.G.values[i, j]), float(ds.G_err.values[i, j])
+
+
+def friction(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) -> dict:
+    """Per friction case (Fig 9's group), at the layer of depth z: G on the two lattice
+    directions (their mean, with the mean of their errors: mirror grains are correlated, and
+    that bound holds for any correlation), the peak contrast (edge - first inner grain), the
+    peak width (`peak_width`, NaN where the direction is no longer a peak there) and G on the
+    centre line. Cases sorted by regime, then mu."""
+    cases = []
+    for ds in sorted(datasets, key=lambda d: (float(d.attrs["p2"]) > 0, float(d.attrs.get("mu", 0.0)))):
+        case = Case.from_attrs(ds.attrs)
+        i = layer_at(depth, case.N)
+        if i is None:
+            raise ValueError(f"{case.describe()}: z = {depth} is not a layer of N = {case.N}")
+        edges = [_layer_value(ds, i, side) for side in ("left", "right")]
+        contrasts = [contrast(ds, i, side)[:2] for side in ("left", "right")]
+        widths = []
+        for side in ("left", "right"):
+            wi, w, we = peak_width(ds, side)
+            hit = np.flatnonzero(wi == i)
+            widths.append((float(w[hit[0]]), float(we[hit[0]])) if hit.size else (np.nan, np.nan))
+        X, G, err = row_profile(ds, i)
+        centre = np.flatnonzero(np.abs(X) < 1e-9)
+        cases.append({
+            "case": case.name, "N": case.N, "mu": case.mu, "p1": case.p1, "p2": case.p2, "F": case.F,
+            "regime": "pressure" if case.p2 > 0 else "p2 = 0", "layer": i,
+            "converged": int(ds.attrs.get("converged", 1)),
+            "edge": float(np.mean([e[0] for e in edges])), "edge_err": float(np.mean([e[1] for e in edges])),
+            "contrast": float(np.mean([c[0] for c in contrasts])),
+            "contrast_err": float(np.mean([c[1] for c in contrasts])),
+            "width": float(np.mean([w[0] for w in widths])), "width_err": float(np.mean([w[1] for w in widths])),
+            "centre": float(G[centre[0]]) if centre.size else np.nan,
+            "centre_err": float(err[centre[0]]) if centre.size else np.nan,
+        })
+    return {"cases": cases, "depth": depth,
+            "method": "at the layer of depth z: G on both lattice directions (mean), edge minus first inner grain, "
+                      "peak width as in the penetration analysis (3-grain window), G on the centre line"}
+
+
+def friction_table(result: dict) -> list[dict]:
+    """Flat rows for friction.csv: one per case."""
+    return [dict(c) for c in result["cases"]]

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .figure_registry import FORMATS, REGISTRY
+from .figure_registry import FORMATS, wanted
 from .grid import runs_from_config
 from .layout import REQUIRED_ATTRS, REQUIRED_VARIABLES, RESPONSE_VARIABLES, Layout
 
@@ -60,7 +60,7 @@ def check_outputs(config: dict) -> list[str]:
     layout = Layout(config.get("results_dir", "results"))
     runs = runs_from_config(config, feasibility=False)
     problems = []
-    for entry in REGISTRY:
+    for entry in wanted(config):
         for ext in FORMATS:
             path = Path(layout.figure(entry.name, ext))
             if not path.exists() or path.stat().st_size < MIN_FIGURE_BYTES or path.read_bytes()[:4] != MAGIC[ext]:
@@ -75,6 +75,8 @@ def check_outputs(config: dict) -> list[str]:
     problems += _analysis_problems(layout.collapse, _collapse_problems)
     problems += _analysis_problems(layout.penetration, lambda r: [] if r["cases"] else ["no pressure case"])
     problems += _analysis_problems(layout.force_distribution, lambda r: [] if r["cases"] else ["no P(f) case"])
+    if "fig9" in config["figures"]:
+        problems += _analysis_problems(layout.friction, lambda r: [] if r["cases"] else ["no friction case"])
     findings_path = Path(layout.findings("json"))
     try:
         rows = json.loads(findings_path.read_text())

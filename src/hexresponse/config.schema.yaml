@@ -140,6 +140,28 @@ properties:
           F_over_p2: {type: number, exclusiveMinimum: 0}
           p1_over_p2: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 1, description: "p1/p2 >= 1/sqrt3, or the top row's end grains cannot balance"}
         additionalProperties: false
+      fig9:
+        type: object
+        description: "optional (Fig 9 is drawn only with it): friction at one N (rigid wall), a case per mu at p2 = 0 (p1, F) and under pressure (p1 = p2 = p, F/p)"
+        required: [N, mu, p2_zero, pressure]
+        properties:
+          N: {type: integer, minimum: 4, description: "z = 1/4, 1/2 and 3/4 must be layers: a multiple of 4"}
+          mu: {type: array, items: {type: number, minimum: 0}, minItems: 2, description: friction coefficients compared (0 is the frictionless case)}
+          p2_zero:
+            type: object
+            required: [p1, F]
+            properties:
+              p1: {type: number, exclusiveMinimum: 0}
+              F: {type: number, exclusiveMinimum: 0}
+            additionalProperties: false
+          pressure:
+            type: object
+            required: [p, F_over_p]
+            properties:
+              p: {type: number, exclusiveMinimum: 0}
+              F_over_p: {type: number, exclusiveMinimum: 0}
+            additionalProperties: false
+        additionalProperties: false
       fig6:
         type: object
         description: the boundary-condition comparison, rigid against piston right wall at one N; each regime needs a case with each wall

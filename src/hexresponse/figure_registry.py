@@ -13,7 +13,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 FORMATS = ("pdf", "png")
-ANALYSES = ("collapse", "penetration", "force_distribution")
+ANALYSES = ("collapse", "penetration", "force_distribution", "friction")
 
 
 def _no_params(config: dict) -> dict:
@@ -24,7 +24,7 @@ def _no_params(config: dict) -> dict:
 class FigureEntry:
     """One figure: `responses` names the figure group (grid.figure_groups) whose response
     datasets it draws, `state` whether it reads the Fig 1 state, `analyses` the JSON results it
-    reads (each the rule of that name: collapse, penetration, force_distribution), and `params`
+    reads (each the rule of that name: collapse, penetration, force_distribution, friction), and `params`
     picks its settings from the config."""
 
     name: str
@@ -32,6 +32,11 @@ class FigureEntry:
     state: bool = False
     analyses: tuple[str, ...] = ()
     params: Callable[[dict], dict] = field(default=_no_params, compare=False)
+    optional: bool = False  # drawn only where the config's figures block names it (fig9: friction)
+
+    def wanted(self, config: dict) -> bool:
+        """Whether a run with this config draws the figure."""
+        return not self.optional or self.responses in (config.get("figures") or {})
 
 
 REGISTRY = (
@@ -47,5 +52,11 @@ REGISTRY = (
     FigureEntry("fig6_boundary_conditions", responses="fig6"),
     FigureEntry("fig7_penetration", analyses=("penetration",)),
     FigureEntry("fig8_force_distribution", responses="fig8", analyses=("force_distribution",)),
+    FigureEntry("fig9_friction", responses="fig9", analyses=("friction",), optional=True),
 )
 FIGURES = {entry.name: entry for entry in REGISTRY}
+
+
+def wanted(config: dict) -> tuple[FigureEntry, ...]:
+    """The figures a run with this config draws, in registry order."""
+    return tuple(entry for entry in REGISTRY if entry.wanted(config))

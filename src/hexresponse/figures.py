@@ -26,6 +26,7 @@ from .analysis import (  # noqa: E402
     force_source,
     interior_profile,
     richest_N,
+    row_profile,
 )
 from .case import Case  # noqa: E402
 from .geometry import SQRT3, Packing, layer_at  # noqa: E402
@@ -429,3 +430,55 @@ def geometry_sketch(packing: Packing, stem) -> None:
     ax.set_ylim(bottom - 0.4, 1.6)
     ax.set_title(f"N = {pk.N}, P = {pk.P}: layers i = 0..N, grains labelled i,j", fontsize=8)
     save(fig, stem)
+
+
+def fig9_friction(responses: list[xr.Dataset], friction: dict, stem) -> None:
+    """Friction, one row per regime (p2 = 0; pressure): G across the layers z = 1/4, 1/2 and 3/4
+    for each mu, and at z = 1/2 against mu the peak width (grains) and G on the lattice
+    directions and on the centre line."""
+    rows = {c["case"]: c for c in friction["cases"]}
+    regimes = ("p2 = 0", "pressure")
+    fig, axes = plt.subplots(2, 4, figsize=(11.5, 5.6))
+    for r, regime in enumerate(regimes):
+        group = sorted((ds for ds in responses if rows[Case.from_attrs(ds.attrs).name]["regime"] == regime),
+                       key=lambda d: float(d.attrs.get("mu", 0.0)))
+        colours = _colours(len(group))
+        for k, z in enumerate((0.25, 0.5, 0.75)):
+            ax = axes[r, k]
+            for ds, color in zip(group, colours):
+                N = int(ds.attrs["N"])
+                i = layer_at(z, N)
+                style, label = _style(ds, f"μ = {float(ds.attrs.get('mu', 0.0)):g}", color)
+                X, G, err = row_profile(ds, i)
+                ax.errorbar(X / N, G, yerr=err, label=label, **{**style, "ms": 2.5})
+            ax.set_title(f"{regime}: z = {z:g}", fontsize=8)
+            ax.set_xlabel("x = (X − X0)/N")
+            if k == 0:
+                ax.set_ylabel("G")
+        ax = axes[r, 3]
+        cases = [rows[Case.from_attrs(ds.attrs).name] for ds in group]
+        mu = np.array([c["mu"] for c in cases])
+        ok = all(c["converged"] for c in cases)
+        kw = dict(marker="o", ms=3.5, capsize=2, lw=1, ls="-" if ok else ":")
+        ax.errorbar(mu, [c["edge"] for c in cases], yerr=[c["edge_err"] for c in cases], color="C0",
+                    mfc="C0" if ok else "none", label="G on the lattice directions", **kw)
+        ax.errorbar(mu, [c["centre"] for c in cases], yerr=[c["centre_err"] for c in cases], color="C2",
+                    mfc="C2" if ok else "none", label="G on the centre line", **kw)
+        ax.set_xlabel("μ")
+        ax.set_ylabel("G at z = 1/2")
+        twin = ax.twinx()
+        twin.errorbar(mu, [c["width"] for c in cases], yerr=[c["width_err"] for c in cases], color="C3",
+                      mfc="C3" if ok else "none", label="peak width (grains)", **kw)
+        twin.set_ylabel("peak width (grains)", color="C3")
+        twin.grid(False)
+        handles = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
+        ax.legend(handles, [h.get_label() for h in handles], fontsize=6,
+                  title=None if ok else "NOT CONVERGED", title_fontsize=6)
+        ax.set_title(f"{regime}: against μ, z = 1/2", fontsize=8)
+    axes[0, 0].legend(fontsize=6)
+    axes[1, 0].legend(fontsize=6)
+    N = int(responses[0].attrs["N"])
+    fig.suptitle(f"Fig. 9: does friction broaden the peaks? N = {N}, rigid wall (walls and floor frictionless)")
+    fig.tight_layout()
+    save(fig, stem)
+

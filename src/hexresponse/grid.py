@@ -248,8 +248,11 @@ def _close(a: float, b: float) -> bool:
 def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
     """Which cases each group of figures needs, by name; ConfigError if the config lacks them.
     fig3: the p2 = 0 cases of Fig 3 and the collapse; fig4a and fig4b: the pressure cases;
-    fig6: both right walls; fig8: the P(f) cases, one per p1/p2. All at P = 2N + 1."""
+    fig6: both right walls; fig8: the P(f) cases, one per p1/p2. All at P = 2N + 1, without
+    friction. fig9 (where configured): the friction cases, one per mu and regime."""
     f3, f4 = figures["fig3"], figures["fig4"]
+    friction_runs = runs
+    runs = [r for r in runs if not r.case.mu]                      # friction is Fig 9's alone
     standard = [r for r in runs if r.case.P == 2 * r.case.N + 1]   # other widths are for the width check
     fig3 = [r.name for r in standard if r.case.p2 == 0 and _close(r.case.p1, f3["p1"]) and _close(r.case.F, f3["F"])
             and r.case.right_wall == f3.get("right_wall", "rigid")]
@@ -267,7 +270,29 @@ def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
         raise ConfigError(f"figure fig4b needs cases with p1 = p2 = {f4['p']} and F/p in {f4['F_over_p']}; "
                           "the config has none")
     return {"fig3": fig3, "fig4a": fig4a, "fig4b": fig4b, "fig6": _fig6_group(runs, figures["fig6"]),
-            "fig8": _fig8_group(standard, figures["fig8"])}
+            "fig8": _fig8_group(standard, figures["fig8"]),
+            "fig9": _fig9_group(friction_runs, figures["fig9"]) if "fig9" in figures else []}
+
+
+def _fig9_group(runs: list[Run], f9: dict) -> list[str]:
+    """Fig 9: at one N (P = 2N + 1, rigid wall), one case per mu in each regime: p2 = 0 with
+    (p1, F), and pressure p1 = p2 = p with F/p."""
+    N, p = f9["N"], f9["pressure"]["p"]
+    regimes = [(f9["p2_zero"]["p1"], 0.0, f9["p2_zero"]["F"]), (p, p, p * f9["pressure"]["F_over_p"])]
+    names, missing = [], []
+    for p1, p2, F in regimes:
+        for mu in f9["mu"]:
+            match = [r.name for r in runs if r.case.N == N and r.case.P == 2 * N + 1 and r.case.right_wall == "rigid"
+                     and _close(r.case.p1, p1) and _close(r.case.p2, p2) and _close(r.case.F, F)
+                     and _close(r.case.mu, mu)]
+            if match:
+                names.append(match[0])
+            else:
+                missing.append(f"{{N: {N}, p1: {p1:g}, p2: {p2:g}, F: {F:g}, mu: {mu:g}}}")
+    if missing:
+        raise ConfigError("figure fig9 compares friction coefficients; the config lacks the case(s) "
+                          + ", ".join(missing))
+    return names
 
 
 def _fig8_group(runs: list[Run], f8: dict) -> list[str]:
@@ -312,7 +337,8 @@ def width_check_cases(runs: list[Run], width: dict | None) -> list[str]:
     found = []
     for P in (width["P"], 2 * N + 1):
         match = [r.name for r in runs if r.case.N == N and r.case.P == P and r.case.right_wall == "rigid"
-                 and _close(r.case.p1, p) and _close(r.case.p2, p) and _close(r.case.F, p * width["F_over_p"])]
+                 and not r.case.mu and _close(r.case.p1, p) and _close(r.case.p2, p)
+                 and _close(r.case.F, p * width["F_over_p"])]
         if not match:
             raise ConfigError(f"analysis.width_check needs the case {{N: {N}, P: {P}, p1: {p:g}, p2: {p:g}, "
                               f"F: {p * width['F_over_p']:g}}}; the config lacks it")

@@ -26,6 +26,8 @@ from .analysis import (
     collapse_table,
     force_distribution,
     force_distribution_table,
+    friction,
+    friction_table,
     penetration,
     penetration_table,
 )
@@ -198,6 +200,12 @@ def penetration_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Decay fits and widths of the lattice-direction peaks of the pressure cases."""
     result = penetration([xr.load_dataset(p) for p in responses])
     _write_analysis(result, penetration_table(result), out_json, out_csv)
+
+
+def friction_job(responses: list[str], out_json: str, out_csv: str) -> None:
+    """Edge, contrast and peak width at z = 1/2 of the friction cases, against mu."""
+    result = friction([xr.load_dataset(p) for p in responses])
+    _write_analysis(result, friction_table(result), out_json, out_csv)
 
 
 def force_distribution_job(responses: list[str], out_json: str, out_csv: str) -> None:

@@ -87,6 +87,10 @@ class Layout:
         """Tail fits of the contact-force distribution P(f), per case and contact class."""
         return self._path("analysis", f"force_distribution.{ext}")
 
+    def friction(self, ext: str) -> str:
+        """Fig 9's numbers: edge, contrast and peak width at z = 1/2 against mu."""
+        return self._path("analysis", f"friction.{ext}")
+
     def findings(self, ext: str) -> str:
         """The paper's claims with numbers and verdicts (md: the page, json: the rows)."""
         return self._path("analysis", f"findings.{ext}")

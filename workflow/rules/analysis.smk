@@ -54,6 +54,23 @@ rule force_distribution:
         "../scripts/force_distribution.py"
 
 
+# Friction against mu: edge, contrast and peak width at z = 1/2 (Fig 9's cases).
+rule friction:
+    input:
+        group_responses("fig9"),
+    output:
+        json=LAYOUT.friction("json"),
+        csv=LAYOUT.friction("csv"),
+    params:
+        code=code_of("analysis"),
+    log:
+        LAYOUT.log("analysis", "friction"),
+    benchmark:
+        LAYOUT.benchmark("analysis", "friction")
+    script:
+        "../scripts/friction.py"
+
+
 # The paper's claims, one row each with its number, error, case and verdict (hexresponse.claims).
 rule findings:
     input:

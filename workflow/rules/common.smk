@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-from hexresponse.figure_registry import FORMATS, REGISTRY
+from hexresponse.figure_registry import FORMATS, wanted
 from hexresponse.grid import ConfigError, all_chain_runs, figure_groups, runs_from_config, width_check_cases
 from hexresponse.layout import Layout
 
@@ -59,7 +59,7 @@ def group_responses(group):
 
 
 def figure_files():
-    return [LAYOUT.figure(entry.name, ext) for entry in REGISTRY for ext in FORMATS]
+    return [LAYOUT.figure(entry.name, ext) for entry in wanted(config) for ext in FORMATS]
 
 
 # Resources from each packing's cost estimate (hexresponse.cost), so that a SLURM job asks

@@ -18,7 +18,7 @@ def figure_inputs(entry):
     return inputs
 
 
-for entry in REGISTRY:
+for entry in wanted(config):
 
     rule:
         name:
