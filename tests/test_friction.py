@@ -133,3 +133,16 @@ def test_frictional_directions_span_the_null_space_and_are_self_stresses():
     assert np.abs(A @ dirs.T).max() < 1e-9
     null = pos.size - np.linalg.matrix_rank(A)
     assert np.linalg.matrix_rank(dirs) == null
+
+
+def test_under_pressure_the_frictional_hull_needs_no_lp_and_agrees_with_it():
+    """Every frictionless force > 0 in the constructed state: its embedding is interior, and
+    the LP finds the same support (everything)."""
+    from hexresponse.feasibility import analyse_lp, constructed_hull
+
+    system = Case.build(4, 1.0, 1.0, 3.0, mu=0.3).system
+    hull = constructed_hull(system)
+    assert hull is not None and hull.positive.all() and hull.margin > 0
+    assert np.abs(system.A @ hull.interior - system.b).max() < 1e-12
+    assert analyse_lp(system).positive.all()
+    assert constructed_hull(Case.build(4, 2.0, 0.0, 1.0, mu=0.3).system) is None  # p2 = 0: the LP decides

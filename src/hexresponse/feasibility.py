@@ -200,9 +200,18 @@ def check_feasible(system: ForceSystem, cache: Path | None = None) -> Verdict:
 def constructed_hull(system: ForceSystem) -> Hull | None:
     """The hull from the constructed state, where that state is a relative-interior point:
     every lateral and wall reaction > 0, and every other force > 0 unless its grain carries
-    nothing (an unreached grain: zero in every state). None otherwise, and always with
-    friction, which can carry load where normal forces cannot (the LP finds where)."""
-    if system.mu or end_grain_slack(system) <= 0:
+    nothing (an unreached grain: zero in every state). None otherwise.
+    With friction: where the frictionless constructed state has every force > 0 (under
+    pressure), its embedding (t = 0, a = c = n/2) has every variable > 0, so it is an interior
+    point of the frictional polytope and nothing is forced to zero. Elsewhere None: friction
+    can carry load where normal forces cannot, and the LP finds where."""
+    if system.mu:
+        frictionless = constructed_hull(system.frictionless)
+        if frictionless is None or not frictionless.positive.all():
+            return None
+        f = system.embed(frictionless.interior)
+        return Hull(system, np.ones(system.n_vars, bool), f, float(f.min()))
+    if end_grain_slack(system) <= 0:
         return None
     f = constructed_state(system)
     pk = system.packing
@@ -248,7 +257,9 @@ def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
     if res.status == 2:
         raise InfeasibleCase(f"{describe_case(system)} is infeasible: {_infeasibility_reason(system)}")
     if res.status != 0:
-        raise InfeasibleCase(f"{describe_case(system)}: the feasibility linear program failed ({res.message})")
+        hint = (" (HiGHS fails on some frictional systems: near mu = 1/sqrt3, and at p2 = 0 from N = 12 with "
+                "mu = 0.5; docs/model.md, friction)") if system.mu else ""
+        raise InfeasibleCase(f"{describe_case(system)}: the feasibility linear program failed ({res.message}){hint}")
     positive = res.x[n + 1:] > 0.5
 
     # Chebyshev-like centre: maximise the smallest positive force.
