@@ -61,15 +61,6 @@ cases:
   # Beyond the paper: P(f) against the stress anisotropy, p1/p2 = 0.75 and 2 (and 1 above)
   - {N: 20, p1: 0.75, p2: 1, F: 10}
   - {N: 20, p1: 2, p2: 1, F: 10}
-  # Beyond the paper: friction at N = 20 (Fig 9; the mu = 0 cases are above)
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.5}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 1}
 
 analysis:
   interior_depths: [0.5, 0.8]         # layers of every N in the grid
@@ -82,4 +73,3 @@ figures:
   fig4: {p: 1, F_over_p: [5, 10, 15], profile_F_over_p: 10, layers: [2, 5, 10, 15], right_wall: rigid}
   fig6: {N: 20, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}
   fig8: {N: 20, p2: 1, F_over_p2: 10, p1_over_p2: [0.75, 1, 2]}
-  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}

@@ -113,7 +113,15 @@ def test_fig6_and_the_width_check_name_a_missing_case():
 def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured():
     from hexresponse.figure_registry import wanted
 
-    extended = yaml.safe_load((ROOT / "config" / "extended.yaml").read_text())
+    def merged(base: dict, extra: dict) -> dict:  # as snakemake merges a second --configfile
+        out = copy.deepcopy(base)
+        for key, value in extra.items():
+            out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+        return out
+
+    friction = yaml.safe_load((ROOT / "config" / "friction.yaml").read_text())
+    extended = merged(yaml.safe_load((ROOT / "config" / "extended.yaml").read_text()), friction)
+    assert "fig9" in merged(PAPER, friction)["figures"] and len(merged(PAPER, friction)["figures"]) == 6
     runs = runs_from_config(extended, feasibility=False)
     groups = figure_groups(runs, extended["figures"])
     by_name = {r.name: r for r in runs}
@@ -124,7 +132,7 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
     assert "fig9_friction" in [e.name for e in wanted(extended)]
     assert "fig9_friction" not in [e.name for e in wanted(PAPER)] and "fig9" not in PAPER["figures"]
     c = copy.deepcopy(extended)
-    c["cases"] = [x for x in c["cases"] if x.get("mu") != 0.5 or x["p2"] == 0]
+    c["extra_cases"] = [x for x in c["extra_cases"] if x.get("mu") != 0.5 or x["p2"] == 0]
     with pytest.raises(ConfigError, match=r"fig9 compares friction.*{N: 20, p1: 1, p2: 1, F: 10, mu: 0.5}"):
         figure_groups(runs_from_config(c, feasibility=False), c["figures"])
 

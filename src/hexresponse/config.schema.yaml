@@ -9,6 +9,19 @@ required: [sampling, cases, analysis, figures]
 additionalProperties: false
 
 $defs:
+  case:
+    type: object
+    $ref: "#/$defs/settings"
+    required: [N, p1, p2, F]
+    properties:
+      N: {type: integer, minimum: 1, description: layers below the top one (N + 1 layers)}
+      P: {type: integer, minimum: 3, description: "grains in even layers, odd (default 2N + 1)"}
+      p1: {type: number, minimum: 0, description: side pressure}
+      p2: {type: number, minimum: 0, description: top pressure}
+      F: {type: number, exclusiveMinimum: 0, description: point overload on the top grain (0, j0)}
+      right_wall: {type: string, enum: [rigid, piston], description: "rigid: a free reaction >= 0; piston: p1"}
+      mu: {type: number, minimum: 0, description: "Coulomb friction between grains, |t| <= mu n (default 0: frictionless, exactly the frictionless model); walls and floor stay frictionless; needs hitandrun"}
+    unevaluatedProperties: false
   sampler:
     type: string
     enum: [auto, metropolis, hitandrun]
@@ -59,19 +72,11 @@ properties:
     type: array
     minItems: 1
     description: the grid; one entry per (N, p1, p2, F) point
-    items:
-      type: object
-      $ref: "#/$defs/settings"
-      required: [N, p1, p2, F]
-      properties:
-        N: {type: integer, minimum: 1, description: layers below the top one (N + 1 layers)}
-        P: {type: integer, minimum: 3, description: "grains in even layers, odd (default 2N + 1)"}
-        p1: {type: number, minimum: 0, description: side pressure}
-        p2: {type: number, minimum: 0, description: top pressure}
-        F: {type: number, exclusiveMinimum: 0, description: point overload on the top grain (0, j0)}
-        right_wall: {type: string, enum: [rigid, piston], description: "rigid: a free reaction >= 0; piston: p1"}
-        mu: {type: number, minimum: 0, description: "Coulomb friction between grains, |t| <= mu n (default 0: frictionless, exactly the frictionless model); walls and floor stay frictionless; needs hitandrun"}
-      unevaluatedProperties: false
+    items: {$ref: "#/$defs/case"}
+  extra_cases:
+    type: array
+    description: "more cases, appended to cases: what a second config file adds (config/friction.yaml), since snakemake replaces lists when it merges config files"
+    items: {$ref: "#/$defs/case"}
   analysis:
     type: object
     required: [interior_depths, edge_depths]

@@ -49,8 +49,9 @@ def validate_config(config: dict) -> None:
         return
     error = errors[0]
     path = list(error.absolute_path)
-    if len(path) >= 2 and path[0] == "cases":
-        where = f"config case #{path[1] + 1} {config['cases'][path[1]]!r}"
+    if len(path) >= 2 and path[0] in ("cases", "extra_cases"):
+        number = path[1] + 1 + (len(config["cases"]) if path[0] == "extra_cases" else 0)
+        where = f"config case #{number} {config[path[0]][path[1]]!r}"
         if len(path) > 2:
             where += f", key {'.'.join(map(str, path[2:]))}"
     else:
@@ -154,6 +155,12 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
     return merged
 
 
+def all_cases(config: dict) -> list[dict]:
+    """The grid: `cases`, then `extra_cases` (which a second config file can add, e.g.
+    `--configfile config/friction.yaml`, since snakemake replaces lists when it merges configs)."""
+    return list(config["cases"]) + list(config.get("extra_cases") or [])
+
+
 def check_run_budget(run: Run, config: dict, label: str) -> CostEstimate:
     """The run's cost estimate; ConfigError naming the case, the estimate and the limit if it
     exceeds limits.memory_mb (default 90% of this machine's memory) or limits.cpu_hours."""
@@ -181,7 +188,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     analysis = config["analysis"]
     depths = (tuple(analysis["interior_depths"]), tuple(analysis["edge_depths"]))
     runs, seen = [], set()
-    for n, entry in enumerate(config["cases"]):
+    for n, entry in enumerate(all_cases(config)):
         try:
             case = Case.build(entry["N"], entry["p1"], entry["p2"], entry["F"], P=entry.get("P"),
                               right_wall=entry.get("right_wall", "rigid"), mu=entry.get("mu", 0.0))

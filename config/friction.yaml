@@ -1,0 +1,18 @@
+# Friction (Fig 9), added on top of a grid that has the N = 20 frictionless cases
+# (p2 = 0 with p1 = 2, F = 1, and p1 = p2 = 1 with F = 10), which are Fig 9's mu = 0:
+#   .venv/bin/snakemake -j2 --configfile config/friction.yaml                      (the paper grid)
+#   .venv/bin/snakemake -j2 --configfile config/extended.yaml config/friction.yaml
+# Snakemake merges this file into the grid's config: `figures` gains fig9, and `extra_cases`
+# (appended to `cases`) holds the frictional cases, which always use hit-and-run.
+extra_cases:
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.5}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 1}
+
+figures:
+  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}
