@@ -7,7 +7,6 @@
 extra_cases:
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
   - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1}
   - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3}
@@ -15,4 +14,5 @@ extra_cases:
   - {N: 20, p1: 1, p2: 1, F: 10, mu: 1}
 
 figures:
-  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}
+  # p2 = 0 skips mu = 0.5: HiGHS fails on that hull LP (N = 12 and 20; docs/model.md, friction)
+  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1, mu: [0, 0.1, 0.3, 1]}, pressure: {p: 1, F_over_p: 10}}

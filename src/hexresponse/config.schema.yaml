@@ -158,6 +158,7 @@ properties:
             properties:
               p1: {type: number, exclusiveMinimum: 0}
               F: {type: number, exclusiveMinimum: 0}
+              mu: {type: array, items: {type: number, minimum: 0}, minItems: 2, description: "this regime's own mu list (default: fig9.mu)"}
             additionalProperties: false
           pressure:
             type: object

@@ -283,12 +283,13 @@ def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
 
 def _fig9_group(runs: list[Run], f9: dict) -> list[str]:
     """Fig 9: at one N (P = 2N + 1, rigid wall), one case per mu in each regime: p2 = 0 with
-    (p1, F), and pressure p1 = p2 = p with F/p."""
+    (p1, F) and its own mu list if it has one, and pressure p1 = p2 = p with F/p."""
     N, p = f9["N"], f9["pressure"]["p"]
-    regimes = [(f9["p2_zero"]["p1"], 0.0, f9["p2_zero"]["F"]), (p, p, p * f9["pressure"]["F_over_p"])]
+    regimes = [(f9["p2_zero"]["p1"], 0.0, f9["p2_zero"]["F"], f9["p2_zero"].get("mu", f9["mu"])),
+               (p, p, p * f9["pressure"]["F_over_p"], f9["mu"])]
     names, missing = [], []
-    for p1, p2, F in regimes:
-        for mu in f9["mu"]:
+    for p1, p2, F, mus in regimes:
+        for mu in mus:
             match = [r.name for r in runs if r.case.N == N and r.case.P == 2 * N + 1 and r.case.right_wall == "rigid"
                      and _close(r.case.p1, p1) and _close(r.case.p2, p2) and _close(r.case.F, F)
                      and _close(r.case.mu, mu)]
