@@ -592,13 +592,6 @@ def force_distribution_table(result: dict) -> list[dict]:
 FRICTION_DEPTH = 0.5  # the layer where Fig 9's edge, contrast and width are compared
 
 
-def _layer_value(ds: xr.Dataset, i: int, side: str) -> tuple[float, float]:
-    """(G, its error) on the lattice direction `side` at layer i."""
-    pk = Case.from_attrs(ds.attrs).packing
-    j = pk.edge_column(i, side)
-    return float(ds.G.values[i, j]), float(ds.G_err.values[i, j])
-
-
 def friction(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) -> dict:
     """Per friction case (Fig 9's group), at the layer of depth z: G on the two lattice
     directions (their mean, with the mean of their errors: mirror grains are correlated, and
@@ -611,10 +604,11 @@ def friction(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) -> dict:
         i = layer_at(depth, case.N)
         if i is None:
             raise ValueError(f"{case.describe()}: z = {depth} is not a layer of N = {case.N}")
-        edges = [_layer_value(ds, i, side) for side in ("left", "right")]
-        contrasts = [contrast(ds, i, side)[:2] for side in ("left", "right")]
-        widths = []
+        edges, contrasts, widths = [], [], []
         for side in ("left", "right"):
+            _, _, G_edge, err_edge = edge_series(ds, side)  # layers 1..N
+            edges.append((float(G_edge[i - 1]), float(err_edge[i - 1])))
+            contrasts.append(contrast(ds, i, side)[:2])
             wi, w, we = peak_width(ds, side)
             hit = np.flatnonzero(wi == i)
             widths.append((float(w[hit[0]]), float(we[hit[0]])) if hit.size else (np.nan, np.nan))

@@ -11,7 +11,7 @@ from .cost import TooLargeCase, check_budget, estimate
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .io import write_atomic
-from .samplers import SAMPLERS, SamplerError, default_sampler, sampling_problems
+from .samplers import SAMPLERS, SamplerError, default_sampler, metropolis_refusal, sampling_problems
 
 USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact, TooLargeCase)
 
@@ -103,9 +103,8 @@ def main(argv=None) -> int:
         case = _case(args)
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
-        if sampler == "metropolis" and case.mu:
-            raise SamplerError(f"{case.describe()}: the metropolis sampler cannot sample friction (its "
-                               "q-coordinates hold normal forces only); use --sampler hitandrun")
+        if sampler == "metropolis" and metropolis_refusal(case):
+            raise SamplerError(f"{case.describe()}: {metropolis_refusal(case)}")
         burn_in = args.burn_in if args.burn_in is not None else args.sweeps // 10
         # before anything is built: an oversized case is refused by its estimate, in microseconds
         check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))

@@ -152,10 +152,17 @@ class ForceSystem:
         return -external
 
     # --- observables ---------------------------------------------------------
+    def _downward(self) -> np.ndarray:
+        """(n_contacts, vars_per_contact) the downward force on grain b per unit of each of the
+        contact's variables: sqrt3/2 for a frictionless diagonal."""
+        return np.full((self.n_contacts, 1), SQRT3 / 2)
+
     @cached_property
     def W_map(self) -> sp.csr_matrix:
-        """W(g) = W_map @ f: sqrt3/2 (F5 + F6) above the floor, the floor reaction in layer N."""
+        """W(g) = W_map @ f: the downward force g exerts through its lower contacts F5 and F6
+        (sqrt3/2 (F5 + F6) without friction), the floor reaction in layer N."""
         pk = self.packing
+        downward = self._downward()
         rows, cols, vals = [], [], []
         for g in range(pk.n_grains):
             if pk.layer_of[g] == pk.N:
@@ -165,10 +172,10 @@ class ForceSystem:
                 continue
             for slot in (4, 5):
                 c = pk.contact_of_slot[g, slot]
-                if c >= 0:
-                    rows.append(g)
-                    cols.append(c)
-                    vals.append(SQRT3 / 2)
+                if c >= 0:  # g is grain a of the contact, the grain below is b
+                    rows += [g] * self.vars_per_contact
+                    cols += self.contact_variables(c).tolist()
+                    vals += downward[c].tolist()
         return sp.csr_matrix((vals, (rows, cols)), shape=(pk.n_grains, self.n_vars))
 
     def W(self, f: np.ndarray) -> np.ndarray:
@@ -258,27 +265,11 @@ class FrictionalForceSystem(ForceSystem):
         frictionless = ForceSystem.b.func(self).reshape(-1, 2)
         return np.hstack([frictionless, np.zeros((self.packing.n_grains, 1))]).ravel()
 
-    @cached_property
-    def W_map(self) -> sp.csr_matrix:
-        """W(g): the downward force g exerts through its lower contacts (normal and tangential
-        parts), or the floor reaction in layer N. The sum rule holds because the walls are
-        frictionless."""
-        pk = self.packing
+    def _downward(self) -> np.ndarray:
+        """The force on b is a (u + mu tau) + c (u - mu tau), normal and tangential parts: W keeps
+        both, and the sum rule holds because the walls are frictionless."""
         plus, minus = self._edges()
-        rows, cols, vals = [], [], []
-        for g in range(pk.n_grains):
-            if pk.layer_of[g] == pk.N:
-                rows.append(g)
-                cols.append(self.floor_var(pk.column_of[g]))
-                vals.append(1.0)
-                continue
-            for slot in (4, 5):
-                c = pk.contact_of_slot[g, slot]
-                if c >= 0:  # g is grain a of the contact: the force on b below is a (u + mu tau) + c (u - mu tau)
-                    rows += [g, g]
-                    cols += [2 * c, 2 * c + 1]
-                    vals += [-plus[c, 1], -minus[c, 1]]
-        return sp.csr_matrix((vals, (rows, cols)), shape=(pk.n_grains, self.n_vars))
+        return -np.stack([plus[:, 1], minus[:, 1]], axis=1)
 
     def normal_forces(self, f: np.ndarray) -> np.ndarray:
         ac = f[:self.n_contact_vars].reshape(-1, 2)
@@ -288,14 +279,20 @@ class FrictionalForceSystem(ForceSystem):
         ac = f[:self.n_contact_vars].reshape(-1, 2)
         return self.mu * (ac[:, 0] - ac[:, 1])
 
+    @cached_property
+    def embedding(self) -> sp.csr_matrix:
+        """(n_vars, frictionless n_vars): a frictionless state or self-stress as a frictional one,
+        t = 0, so a = c = n/2 on every contact, the reactions unchanged."""
+        n_c, n_cv = self.n_contacts, self.n_contact_vars
+        n_reactions = self.n_vars - n_cv
+        rows = np.concatenate([np.arange(0, n_cv, 2), np.arange(1, n_cv, 2), n_cv + np.arange(n_reactions)])
+        cols = np.concatenate([np.arange(n_c), np.arange(n_c), n_c + np.arange(n_reactions)])
+        vals = np.concatenate([np.full(2 * n_c, 0.5), np.ones(n_reactions)])
+        return sp.csr_matrix((vals, (rows, cols)), shape=(self.n_vars, n_c + n_reactions))
+
     def embed(self, f: np.ndarray) -> np.ndarray:
-        """A frictionless state as a frictional one: t = 0, so a = c = n/2."""
-        out = np.zeros(self.n_vars)
-        n = f[:self.n_contacts]
-        out[0:self.n_contact_vars:2] = n / 2
-        out[1:self.n_contact_vars:2] = n / 2
-        out[self.n_contact_vars:] = f[self.n_contacts:]
-        return out
+        """A frictionless state as a frictional one (`embedding`)."""
+        return self.embedding @ f
 
     def grain_forces(self, f: np.ndarray) -> np.ndarray:
         """(n_grains, 6) the normal parts of F1..F6 (the tangential ones: `tangential_forces`)."""

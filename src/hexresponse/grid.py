@@ -23,7 +23,7 @@ from .case import Case, CaseError
 from .cost import CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import Layout
-from .samplers import default_sampler, sampling_problems
+from .samplers import default_sampler, metropolis_refusal, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
@@ -197,11 +197,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         label = f"config case #{n + 1} ({case.describe()})"
         s = _settings(entry, defaults, label)
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
-        if sampler == "metropolis" and case.right_wall != "rigid":
-            raise ConfigError(f"{label}: metropolis samples the rigid wall only; use hitandrun")
-        if sampler == "metropolis" and case.mu:
-            raise ConfigError(f"{label}: metropolis cannot sample friction (its q-coordinates hold normal forces "
-                              "only); use hitandrun, or sampler: auto")
+        if sampler == "metropolis" and metropolis_refusal(case):
+            raise ConfigError(f"{label}: {metropolis_refusal(case)}")
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)
@@ -281,6 +278,18 @@ def figure_groups(runs: list[Run], figures: dict) -> dict[str, list[str]]:
             "fig9": _fig9_group(friction_runs, figures["fig9"]) if "fig9" in figures else []}
 
 
+def _case_named(runs: list[Run], N: int, p1: float, p2: float, F: float, P: int | None = None,
+                right_wall: str = "rigid", mu: float = 0.0) -> str | None:
+    """The name of the first run with these parameters (P = 2N + 1 unless given), or None."""
+    P = 2 * N + 1 if P is None else P
+    for r in runs:
+        c = r.case
+        if (c.N == N and c.P == P and c.right_wall == right_wall and _close(c.p1, p1) and _close(c.p2, p2)
+                and _close(c.F, F) and _close(c.mu, mu)):
+            return r.name
+    return None
+
+
 def _fig9_group(runs: list[Run], f9: dict) -> list[str]:
     """Fig 9: at one N (P = 2N + 1, rigid wall), one case per mu in each regime: p2 = 0 with
     (p1, F) and its own mu list if it has one, and pressure p1 = p2 = p with F/p."""
@@ -290,11 +299,9 @@ def _fig9_group(runs: list[Run], f9: dict) -> list[str]:
     names, missing = [], []
     for p1, p2, F, mus in regimes:
         for mu in mus:
-            match = [r.name for r in runs if r.case.N == N and r.case.P == 2 * N + 1 and r.case.right_wall == "rigid"
-                     and _close(r.case.p1, p1) and _close(r.case.p2, p2) and _close(r.case.F, F)
-                     and _close(r.case.mu, mu)]
+            match = _case_named(runs, N, p1, p2, F, mu=mu)
             if match:
-                names.append(match[0])
+                names.append(match)
             else:
                 missing.append(f"{{N: {N}, p1: {p1:g}, p2: {p2:g}, F: {F:g}, mu: {mu:g}}}")
     if missing:
@@ -308,12 +315,11 @@ def _fig8_group(runs: list[Run], f8: dict) -> list[str]:
     names = []
     for ratio in f8["p1_over_p2"]:
         p1, p2, F = ratio * f8["p2"], f8["p2"], f8["F_over_p2"] * f8["p2"]
-        match = [r.name for r in runs if r.case.N == f8["N"] and r.case.right_wall == "rigid"
-                 and _close(r.case.p1, p1) and _close(r.case.p2, p2) and _close(r.case.F, F)]
+        match = _case_named(runs, f8["N"], p1, p2, F)
         if not match:
             raise ConfigError(f"figure fig8 needs the case {{N: {f8['N']}, p1: {p1:g}, p2: {p2:g}, F: {F:g}}} "
                               f"(p1/p2 = {ratio:g}); the config lacks it")
-        names.append(match[0])
+        names.append(match)
     return names
 
 
@@ -325,11 +331,9 @@ def _fig6_group(runs: list[Run], f6: dict) -> list[str]:
     names, missing = [], []
     for p1, p2, F in wanted:
         for wall in ("rigid", "piston"):
-            match = [r.name for r in runs if r.case.N == f6["N"] and r.case.P == 2 * f6["N"] + 1
-                     and r.case.right_wall == wall and _close(r.case.p1, p1) and _close(r.case.p2, p2)
-                     and _close(r.case.F, F)]
+            match = _case_named(runs, f6["N"], p1, p2, F, right_wall=wall)
             if match:
-                names.append(match[0])
+                names.append(match)
             else:
                 missing.append(f"{{N: {f6['N']}, p1: {p1:g}, p2: {p2:g}, F: {F:g}, right_wall: {wall}}}")
     if missing:
@@ -344,11 +348,9 @@ def width_check_cases(runs: list[Run], width: dict | None) -> list[str]:
     p, N = width["p"], width["N"]
     found = []
     for P in (width["P"], 2 * N + 1):
-        match = [r.name for r in runs if r.case.N == N and r.case.P == P and r.case.right_wall == "rigid"
-                 and not r.case.mu and _close(r.case.p1, p) and _close(r.case.p2, p)
-                 and _close(r.case.F, p * width["F_over_p"])]
+        match = _case_named(runs, N, p, p, p * width["F_over_p"], P=P)
         if not match:
             raise ConfigError(f"analysis.width_check needs the case {{N: {N}, P: {P}, p1: {p:g}, p2: {p:g}, "
                               f"F: {p * width['F_over_p']:g}}}; the config lacks it")
-        found.append(match[0])
+        found.append(match)
     return found

@@ -6,7 +6,8 @@ packing's stored setup (`setups`), and the runner (`chains`).
 """
 from .base import SamplerError, SamplerInvariantError
 from .chains import SAMPLERS, ChainResult, default_sampler, run_chain, sampling_problems
+from .metropolis import metropolis_refusal
 from .setups import Setup, load_setup, prepare, save_setup
 
 __all__ = ["SAMPLERS", "ChainResult", "SamplerError", "SamplerInvariantError", "Setup", "default_sampler",
-           "load_setup", "prepare", "run_chain", "sampling_problems", "save_setup"]
+           "load_setup", "metropolis_refusal", "prepare", "run_chain", "sampling_problems", "save_setup"]

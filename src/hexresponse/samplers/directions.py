@@ -139,8 +139,9 @@ def _least_squares(sub, rhs: np.ndarray) -> np.ndarray:
     return x
 
 
-def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> sp.csr_matrix:
-    """(n_modes, n_positive) self-stresses supported near each grain without a wheel.
+def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2, centres=None) -> sp.csr_matrix:
+    """(n_modes, n_positive) self-stresses supported near each of `centres` (default: every
+    grain without a wheel).
 
     The patch is every grain within `radius` contacts of it; the support, the contacts
     between patch grains that can be positive and their wall and floor reactions; the
@@ -152,7 +153,7 @@ def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2) -> s
     reactions = _reactions_of_grain(system)
     reduced = np.cumsum(positive) - 1
     cols, vals = [], []
-    for g in np.flatnonzero((nb < 0).any(axis=1)):
+    for g in np.flatnonzero((nb < 0).any(axis=1)) if centres is None else centres:
         patch, frontier = {int(g)}, {int(g)}
         for _ in range(radius):
             frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
@@ -335,6 +336,15 @@ class DirectionSet:
         return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
 
 
+def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
+    """SamplerInvariantError unless every mode of each (name, modes, tolerance) has A v = 0."""
+    for name, modes, tol in named_modes:
+        if modes.shape[0]:
+            residual = abs(A @ modes.T).max()
+            if not residual < tol:
+                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+
+
 def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
                   with_strip_modes: bool = True) -> DirectionSet:
     """Wheels, patch modes, V modes, wall strip modes and the dense complement; without patch
@@ -348,12 +358,8 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     patches = patch_modes(system, hull.positive) if with_local_modes else sp.csr_matrix((0, len(pos)))
     v = v_modes(system, hull.positive) if with_v_modes else sp.csr_matrix((0, len(pos)))
     strips = strip_modes(system, hull.positive) if with_strip_modes else sp.csr_matrix((0, len(pos)))
-    for name, modes, tol in (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9),
-                             ("strip mode", strips, 1e-9)):
-        if modes.shape[0]:
-            residual = abs(A_sparse @ modes.T).max()
-            if not residual < tol:
-                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+    _check_self_stresses(A_sparse, (("wheel", wheels, 1e-12), ("patch mode", patches, 1e-9), ("V mode", v, 1e-9),
+                                    ("strip mode", strips, 1e-9)))
     boundary = boundary_modes(A_sparse, wheels)
     boundary[np.abs(boundary) < 1e-13] = 0.0
     n_boundary = boundary.shape[1]
@@ -377,34 +383,16 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True,
     complement of the patch modes' span in the null space, so that the set spans it and the
     sampler is exact."""
     system = hull.system
-    pk = system.packing
     pos = np.flatnonzero(hull.positive)
-    A = system.A.tocsc()
     A_sparse = system.A[:, pos].tocsr()
-    reactions = _reactions_of_grain(system)
-    reduced = np.cumsum(hull.positive) - 1
-    nb = pk.neighbours
-    cols, vals = [], []
-    for g in range(pk.n_grains):
-        patch, frontier = {g}, {g}
-        for _ in range(radius):
-            frontier = {int(h) for a in frontier for h in nb[a] if h >= 0} - patch
-            patch |= frontier
-        support, basis = _local_null_space(system, A, hull.positive, patch, reactions)
-        for mode in basis.T:
-            keep = np.abs(mode) > 1e-12
-            cols.append(reduced[support[keep]])
-            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
-    local = _stack_rows(cols, vals, len(pos))
-    empty = sp.csr_matrix((0, len(pos)))
-    v, strips = ((_embedded(modes(system.frictionless, frictionless.positive), frictionless, hull)
-                  if with_global_modes else empty)
-                 for modes in (v_modes, strip_modes) for frictionless in [analyse(system.frictionless)])
-    for name, modes in (("frictional patch mode", local), ("V mode", v), ("strip mode", strips)):
-        if modes.shape[0]:
-            residual = abs(A_sparse @ modes.T).max()
-            if not residual < 1e-9:
-                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+    local = patch_modes(system, hull.positive, radius, centres=range(system.packing.n_grains))
+    v = strips = sp.csr_matrix((0, len(pos)))
+    if with_global_modes:
+        frictionless = analyse(system.frictionless)
+        v = _embedded(v_modes(system.frictionless, frictionless.positive), frictionless, hull)
+        strips = _embedded(strip_modes(system.frictionless, frictionless.positive), frictionless, hull)
+    _check_self_stresses(A_sparse, (("frictional patch mode", local, 1e-9), ("V mode", v, 1e-9),
+                                    ("strip mode", strips, 1e-9)))
     boundary = boundary_modes(A_sparse, local)
     boundary[np.abs(boundary) < 1e-13] = 0.0
     n_boundary = boundary.shape[1]
@@ -421,14 +409,8 @@ def _embedded(modes: sp.csr_matrix, frictionless: Hull, hull: Hull) -> sp.csr_ma
     grain's forces, and its torque trivially; they carry the V and wall strip modes' global
     mixing over to friction."""
     system = hull.system
-    full = sp.csr_matrix((modes.data, frictionless.positive.nonzero()[0][modes.indices], modes.indptr),
-                         shape=(modes.shape[0], system.frictionless.n_vars))
-    n_c = system.n_contacts
-    contact, reaction = full[:, :n_c].tocoo(), full[:, n_c:].tocoo()
-    rows = np.concatenate([contact.row, contact.row, reaction.row])
-    cols = np.concatenate([2 * contact.col, 2 * contact.col + 1, system.n_contact_vars + reaction.col])
-    vals = np.concatenate([contact.data / 2, contact.data / 2, reaction.data])
-    embedded = sp.csr_matrix((vals, (rows, cols)), shape=(modes.shape[0], system.n_vars))
+    embedded = (modes @ system.embedding[:, frictionless.positive].T).tocsr()
+    embedded.eliminate_zeros()
     if embedded.nnz and not hull.positive[embedded.indices].all():
         raise SamplerInvariantError("an embedded frictionless mode leaves the frictional polytope's support")
     reduced = np.cumsum(hull.positive) - 1

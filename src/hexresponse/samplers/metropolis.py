@@ -322,6 +322,19 @@ def _cone_sizes(packing, is_movable: np.ndarray) -> np.ndarray:
     return sizes
 
 
+def metropolis_refusal(case: Case) -> str | None:
+    """Why the paper's single-q moves cannot sample `case`, or None: they need the rigid right
+    wall, and q-coordinates hold normal forces only. One message for the engine, the CLI and the
+    config check."""
+    if case.right_wall != "rigid":
+        return ("the metropolis sampler (the paper's single-q moves) samples the rigid wall only; "
+                "use hitandrun for the piston wall")
+    if case.mu:
+        return ("the metropolis sampler cannot sample friction (its q-coordinates hold normal forces only); "
+                "use hitandrun")
+    return None
+
+
 def _carries_load(case: Case, hull) -> np.ndarray:
     """(n_grains,) bool: grains whose W is positive in the polytope's relative interior (some
     force it passes down can be positive). Their free q are the chain's coordinates, whatever
@@ -352,12 +365,9 @@ class MetropolisEngine:
 
     def __init__(self, case: Case, setup, start: np.ndarray, proposal_scale: float | None = None):
         proposal_scale = PROPOSAL_SCALE if proposal_scale is None else float(proposal_scale)
-        if case.right_wall != "rigid":
-            raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) "
-                               "samples the rigid right wall only; use --sampler hitandrun for the piston wall")
-        if case.mu:
-            raise SamplerError(f"{case.describe()}: the metropolis sampler (the paper's single-q moves) cannot "
-                               "sample friction (q-coordinates hold normal forces only); use --sampler hitandrun")
+        problem = metropolis_refusal(case)
+        if problem:
+            raise SamplerError(f"{case.describe()}: {problem}")
         pk = case.packing
         self.qmap = qmap = QMap(case.system)
         q = qmap.q_of(start)
