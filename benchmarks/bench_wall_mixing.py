@@ -1,44 +1,75 @@
-"""Worst-grain convergence of hit-and-run direction sets on case (b), the walls' slow mode.
+"""Worst-grain mixing of hit-and-run against how often a sweep moves each kind of direction.
 
-Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py   (about 2 minutes)
-4 chains of 4000 burn-in + 2048 sweeps (the quick preset's lengths) per direction set;
-prints the largest split R-hat and smallest batch ESS over every grain, where they sit, and the cost.
+Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py [N] [sweeps]   (N = 30: about 8 minutes)
+Case: p1 = p2 = 1, F = 10, rigid wall: the wall's slow mode. 4 chains burn in for 4000 sweeps from
+dispersed starts (once, shared); then each rate variant continues them for `sweeps` (default
+16 384) in 1024 batches, one variant after the other in this run, on the same seeds. Prints the
+largest rank-normalised R-hat and the smallest bulk ESS over every grain, where they sit, the CPU
+per sweep and the figure of merit: the worst grain's bulk ESS per CPU second.
 """
 from __future__ import annotations
 
+import dataclasses
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
 from hexresponse.case import Case
-from hexresponse.samplers import directions, run_chain
+from hexresponse.feasibility import dispersed_point
+from hexresponse.samplers import prepare, run_chain
+from hexresponse.samplers.directions import ONCE_EACH_RATES, WALL_RATES
+from hexresponse.samplers.setups import Setup
 from hexresponse.statistics import converged, summarise
 
-CASE = Case.build(20, 1.0, 1.0, 10.0)
-VARIANTS = {"wheels + V + dense 1/8": {"with_local_modes": False},
-            "wheels + patches + V + dense 1/8": {}}
+N = int(sys.argv[1]) if len(sys.argv) > 1 else 30
+SWEEPS = int(sys.argv[2]) if len(sys.argv) > 2 else 16384
+CASE = Case.build(N, 1.0, 1.0, 10.0)
+BURN_IN, SEED, CHAINS = 4000, 2026, 4
+# (wheels, patches, V, strips, dense complement) moves per direction per sweep
+VARIANTS = {"every direction once (before)": ONCE_EACH_RATES,
+            "V modes 1/4": (1.0, 1.0, 0.25, 1.0, ONCE_EACH_RATES[4]),
+            "strips 8x": (1.0, 1.0, 1.0, 8.0, ONCE_EACH_RATES[4]),
+            "V 1/4, strips 4x": (1.0, 1.0, 0.25, 4.0, ONCE_EACH_RATES[4]),
+            "V 1/4, strips 8x (WALL_RATES)": WALL_RATES}
+SETUP = None
 
 
-def _chain(args):
-    options, chain = args
-    return run_chain(CASE, "hitandrun", 2048, 4000, 128, 2026, chain, options=options)
+def _pilot(chain):
+    start = dispersed_point(SETUP.hull, np.random.default_rng(CASE.seed_sequence(SEED, chain, 3)))
+    return run_chain(CASE, "hitandrun", 32, BURN_IN, 32, SEED, chain, setup=SETUP, start=start).state
+
+
+def _production(args):
+    chain, start, rates = args
+    setup = Setup(SETUP.hull, dataclasses.replace(SETUP.directions, rates=rates))
+    return run_chain(CASE, "hitandrun", SWEEPS, 0, 1024, SEED, chain, setup=setup, start=start, stage=1)
 
 
 def main() -> int:
+    global SETUP
+    SETUP = prepare(CASE, "hitandrun")
     pk = CASE.packing
-    print(f"{'directions':<36} {'rhat_max':>8} {'ess_min':>8} {'worst grain (i, j)':>18} {'us/sweep':>9}")
-    for name, options in VARIANTS.items():
+    with ProcessPoolExecutor(2) as pool:
+        starts = list(pool.map(_pilot, range(CHAINS)))
+    print(f"{CASE.describe()}: {BURN_IN} burn-in + {SWEEPS} sweeps x {CHAINS} chains per variant")
+    print(f"{'rates':<32} {'rhat_max':>8} {'worst':>9} {'ESS min':>8} {'worst':>9} {'us/sweep':>9} {'FOM':>6} "
+          f"{'x before':>8}")
+    first = None
+    for name, rates in VARIANTS.items():
         with ProcessPoolExecutor(2) as pool:
-            results = list(pool.map(_chain, [(options, c) for c in range(4)]))
+            results = list(pool.map(_production, [(c, starts[c], rates) for c in range(CHAINS)]))
         s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                       results[0].batch_size)
-        verdict = converged(s)
-        rhat, ess, g = verdict.rhat_max, verdict.ess_bulk_min, verdict.rhat_worst
-        us = 1e6 * sum(r.cpu_seconds for r in results) / sum(r.sweeps + r.burn_in for r in results)
-        print(f"{name:<36} {rhat:8.3f} {ess:8.1f} {str((int(pk.layer_of[g]), int(pk.column_of[g]))):>18} {us:9.0f}",
-              flush=True)
-    print(f"(dense boundary modes: 1/{directions.BOUNDARY_FRACTION} of them per sweep)")
+        v = converged(s)
+        cpu = sum(r.cpu_seconds for r in results)
+        fom = v.ess_bulk_min / cpu
+        first = first or fom
+
+        def ij(g):
+            return f"({int(pk.layer_of[g])}, {int(pk.column_of[g])})"
+        print(f"{name:<32} {v.rhat_max:8.4f} {ij(v.rhat_worst):>9} {v.ess_bulk_min:8.1f} {ij(v.ess_worst):>9} "
+              f"{1e6 * cpu / (CHAINS * SWEEPS):9.0f} {fom:6.2f} {fom / first:8.2f}", flush=True)
     return 0
 
 

@@ -222,3 +222,23 @@ def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
         assert np.array_equal(engine.tables.movable, expected)
         engine.sweep(64, 32, np.zeros((2, pk.n_grains)), np.zeros(pk.n_grains))
         assert engine.max_drift == 0.0
+
+
+def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_path):
+    from hexresponse.samplers import load_setup, prepare, save_setup
+    from hexresponse.samplers.directions import ONCE_EACH_RATES, WALL_RATES
+    case = Case.build(6, 1.0, 1.0, 3.0)
+    d = prepare(case, "hitandrun").directions
+    assert d.rates == WALL_RATES and d.n_v > 0 and d.n_strip > 0
+    start, moves = d.groups()
+    assert list(np.diff(start)) == d.sizes
+    assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, WALL_RATES)]
+    assert moves[3] == 8 * d.n_strip and moves[2] == -(-d.n_v // 4)
+    assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
+    assert prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions.rates == ONCE_EACH_RATES
+    # a setup written before rates were stored moved every direction once per sweep
+    save_setup(prepare(case, "hitandrun"), tmp_path / "setup.npz")
+    with np.load(tmp_path / "setup.npz") as z:
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "rates"})
+    assert load_setup(case, tmp_path / "setup.npz").directions.rates == WALL_RATES
+    assert load_setup(case, tmp_path / "old.npz").directions.rates == ONCE_EACH_RATES

@@ -17,7 +17,8 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   the null space, computed once by sparse or dense linear algebra (none under pressure
   in every packing measured: wheels and patches span it).
 Wheels, patches and the complement span the null space, which makes the sampler exact;
-V modes only speed it up. Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
+V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
+(`WALL_RATES` without friction). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
 by `setups`.
 """
 from __future__ import annotations
@@ -261,6 +262,14 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
 
 
 BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
+# Moves per sweep per direction, by group (wheels, patches, V, strips, dense complement).
+ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
+# Frictionless: the wall mode is the slowest and its strips are cheap, so they move 8 times per
+# sweep; the V modes cost most of a sweep, and a quarter of them keeps the lattice directions mixed.
+# About 3x the worst grain's ESS per CPU second at N = 30 and 40 under pressure
+# (benchmarks/bench_wall_mixing.py). Friction keeps ONCE_EACH_RATES: there the carried-over V modes
+# are the main global mixing.
+WALL_RATES = (1.0, 1.0, 0.25, 8.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
@@ -318,6 +327,7 @@ class DirectionSet:
     n_v: int
     n_boundary: int
     n_strip: int = 0
+    rates: tuple[float, ...] = ONCE_EACH_RATES  # moves per direction per sweep, by group (as `sizes`)
 
     @property
     def sizes(self) -> list[int]:
@@ -329,11 +339,14 @@ class DirectionSet:
         return sum(self.sizes)
 
     def groups(self) -> tuple[np.ndarray, np.ndarray]:
-        """Group bounds and moves per sweep: each direction once on average, but only
-        1/BOUNDARY_FRACTION of the dense boundary modes when V modes do the global mixing."""
-        sizes = self.sizes
-        moves = sizes[:4] + [-(-self.n_boundary // BOUNDARY_FRACTION) if self.n_v else self.n_boundary]
-        return np.cumsum([0] + sizes).astype(np.int64), np.array(moves, np.int64)
+        """Group bounds and moves per sweep: size times rate, rounded up (at least one move in a
+        non-empty group); the dense complement moves at its full rate where no V modes do the
+        global mixing."""
+        rates = list(self.rates)
+        if not self.n_v:
+            rates[4] = 1.0
+        moves = [int(np.ceil(size * rate)) for size, rate in zip(self.sizes, rates)]
+        return np.cumsum([0] + self.sizes).astype(np.int64), np.array(moves, np.int64)
 
 
 def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
@@ -346,7 +359,7 @@ def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
 
 
 def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
-                  with_strip_modes: bool = True) -> DirectionSet:
+                  with_strip_modes: bool = True, rates: tuple[float, ...] = WALL_RATES) -> DirectionSet:
     """Wheels, patch modes, V modes, wall strip modes and the dense complement; without patch
     modes the complement is the whole dense boundary basis (the `hitandrun-local` variant)."""
     system = hull.system
@@ -368,7 +381,7 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]))
+                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]), tuple(rates))
 
 
 FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 variables, 6 self-stresses in the bulk

@@ -10,7 +10,7 @@ from ..case import Case
 from ..feasibility import Hull, analyse
 from ..io import atomic_file
 from .base import SamplerError
-from .directions import DirectionSet, direction_set, frictional_direction_set
+from .directions import ONCE_EACH_RATES, WALL_RATES, DirectionSet, direction_set, frictional_direction_set
 
 
 @dataclass
@@ -23,7 +23,7 @@ class Setup:
 
 def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     """The setup of `case` for `sampler`. `options` choose the hit-and-run directions
-    (with_v_modes, with_local_modes, with_strip_modes; with friction, with_global_modes): the
+    (with_v_modes, with_local_modes, with_strip_modes, rates; with friction, with_global_modes): the
     benchmarks use them to measure each kind's gain."""
     hull = analyse(case.system)
     directions = None
@@ -32,7 +32,7 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     elif sampler == "hitandrun":
         options = options or {}
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
-                                   options.get("with_strip_modes", True))
+                                   options.get("with_strip_modes", True), options.get("rates", WALL_RATES))
     return Setup(hull, directions)
 
 
@@ -42,7 +42,8 @@ def save_setup(setup: Setup, path) -> None:
     d = setup.directions
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
-                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary, d.n_strip]))
+                      groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary, d.n_strip]),
+                      rates=np.array(d.rates))
     with atomic_file(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
 
@@ -53,7 +54,8 @@ def load_setup(case: Case, path) -> Setup:
         hull = Hull(case.system, z["positive"], z["interior"], float(z["margin"]))
         directions = None
         if "groups" in z:
-            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]))
+            rates = tuple(map(float, z["rates"])) if "rates" in z else ONCE_EACH_RATES  # older setups moved each once
+            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]), rates)
     if hull.positive.shape != (case.system.n_vars,):
         raise SamplerError(f"{case.describe()}: the setup file {path} belongs to another packing")
     return Setup(hull, directions)
