@@ -2,7 +2,8 @@
 
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
-and for friction with and without the embedded frictionless V and strip modes, it runs
+and for friction with and without the embedded frictionless V and strip modes (and with them at
+the frictionless default's move rates, strips 8x and a quarter of the V modes), it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
 the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
@@ -18,6 +19,7 @@ import numpy as np
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
+from hexresponse.samplers.directions import WALL_RATES
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -51,7 +53,8 @@ def main() -> int:
     for regime, (p1, p2, F) in REGIMES.items():
         rows = [(0.0, "frictionless", {})]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
-                 (("local + V + strips", {}), ("local only", {"with_global_modes": False}))]
+                 (("local + V + strips", {}), ("local only", {"with_global_modes": False}),
+                  ("l + V + strips, V/4 s8", {"rates": WALL_RATES}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
             print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "

@@ -387,8 +387,8 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
 FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 variables, 6 self-stresses in the bulk
 
 
-def frictional_direction_set(hull: Hull, with_global_modes: bool = True,
-                             radius: int = FRICTION_PATCH_RADIUS) -> DirectionSet:
+def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius: int = FRICTION_PATCH_RADIUS,
+                             rates: tuple[float, ...] = ONCE_EACH_RATES) -> DirectionSet:
     """Directions for the frictional system: around every grain, an orthonormal basis of the
     self-stresses supported on the contacts within `radius` of it (normal and tangential
     parts together, torque balanced), stored as the patch group; the frictionless V and wall
@@ -413,7 +413,7 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True,
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), 0, int(local.shape[0]), int(v.shape[0]), int(n_boundary),
-                        int(strips.shape[0]))
+                        int(strips.shape[0]), tuple(rates))
 
 
 def _embedded(modes: sp.csr_matrix, frictionless: Hull, hull: Hull) -> sp.csr_matrix:

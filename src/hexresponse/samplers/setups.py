@@ -22,15 +22,17 @@ class Setup:
 
 
 def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
-    """The setup of `case` for `sampler`. `options` choose the hit-and-run directions
-    (with_v_modes, with_local_modes, with_strip_modes, rates; with friction, with_global_modes): the
-    benchmarks use them to measure each kind's gain."""
+    """The setup of `case` for `sampler`. `options` choose the hit-and-run directions (rates, the
+    moves per direction per sweep by group; without friction with_v_modes, with_local_modes and
+    with_strip_modes; with friction with_global_modes): the benchmarks use them to measure each
+    kind's gain."""
     hull = analyse(case.system)
     directions = None
+    options = options or {}
     if sampler == "hitandrun" and case.mu:
-        directions = frictional_direction_set(hull, (options or {}).get("with_global_modes", True))
+        directions = frictional_direction_set(hull, options.get("with_global_modes", True),
+                                              rates=options.get("rates", ONCE_EACH_RATES))
     elif sampler == "hitandrun":
-        options = options or {}
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", WALL_RATES))
     return Setup(hull, directions)
