@@ -3,7 +3,7 @@
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
 and for friction with and without the embedded frictionless V and strip modes (and with them at
-the frictionless default's move rates, strips 8x and a quarter of the V modes), it runs
+the frictionless default's move rates, strips 8x and half of the V modes), it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
 the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
@@ -54,7 +54,7 @@ def main() -> int:
         rows = [(0.0, "frictionless", {})]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
                  (("local + V + strips", {}), ("local only", {"with_global_modes": False}),
-                  ("l + V + strips, V/4 s8", {"rates": WALL_RATES}))]
+                  ("l + V + strips, V/2 s8", {"rates": WALL_RATES}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
             print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "

@@ -1,7 +1,8 @@
 """Worst-grain mixing of hit-and-run against how often a sweep moves each kind of direction.
 
-Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py [N] [sweeps]   (N = 30: about 8 minutes)
-Case: p1 = p2 = 1, F = 10, rigid wall: the wall's slow mode. 4 chains burn in for 4000 sweeps from
+Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py [N] [sweeps] [F] [variant,variant,...]
+(N = 30, every variant: about 8 minutes). Case: p1 = p2 = 1, F = 10 (or F), rigid wall: the wall's
+slow mode, and at large F/p the apex's. 4 chains burn in for 4000 sweeps from
 dispersed starts (once, shared); then each rate variant continues them for `sweeps` (default
 16 384) in 1024 batches, one variant after the other in this run, on the same seeds. Prints the
 largest rank-normalised R-hat and the smallest bulk ESS over every grain, where they sit, the CPU
@@ -24,14 +25,18 @@ from hexresponse.statistics import converged, summarise
 
 N = int(sys.argv[1]) if len(sys.argv) > 1 else 30
 SWEEPS = int(sys.argv[2]) if len(sys.argv) > 2 else 16384
-CASE = Case.build(N, 1.0, 1.0, 10.0)
+CASE = Case.build(N, 1.0, 1.0, float(sys.argv[3]) if len(sys.argv) > 3 else 10.0)
 BURN_IN, SEED, CHAINS = 4000, 2026, 4
 # (wheels, patches, V, strips, dense complement) moves per direction per sweep
 VARIANTS = {"every direction once (before)": ONCE_EACH_RATES,
             "V modes 1/4": (1.0, 1.0, 0.25, 1.0, ONCE_EACH_RATES[4]),
             "strips 8x": (1.0, 1.0, 1.0, 8.0, ONCE_EACH_RATES[4]),
             "V 1/4, strips 4x": (1.0, 1.0, 0.25, 4.0, ONCE_EACH_RATES[4]),
-            "V 1/4, strips 8x (WALL_RATES)": WALL_RATES}
+            "V 1/4, strips 8x": (1.0, 1.0, 0.25, 8.0, ONCE_EACH_RATES[4]),
+            "V 1/2, strips 8x (WALL_RATES)": WALL_RATES,
+            "V 1, strips 8x": (1.0, 1.0, 1.0, 8.0, ONCE_EACH_RATES[4])}
+if len(sys.argv) > 4:  # a subset, by position in VARIANTS
+    VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in sys.argv[4].split(",")}
 SETUP = None
 
 

@@ -233,7 +233,7 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     start, moves = d.groups()
     assert list(np.diff(start)) == d.sizes
     assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, WALL_RATES)]
-    assert moves[3] == 8 * d.n_strip and moves[2] == -(-d.n_v // 4)
+    assert moves[3] == 8 * d.n_strip and moves[2] == -(-d.n_v // 2)
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
     assert prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions.rates == ONCE_EACH_RATES
     # a setup written before rates were stored moved every direction once per sweep

@@ -265,11 +265,11 @@ BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
 # Moves per sweep per direction, by group (wheels, patches, V, strips, dense complement).
 ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
 # Frictionless: the wall mode is the slowest and its strips are cheap, so they move 8 times per
-# sweep; the V modes cost most of a sweep, and a quarter of them keeps the lattice directions mixed.
-# About 3x the worst grain's ESS per CPU second at N = 30 and 40 under pressure
-# (benchmarks/bench_wall_mixing.py). Friction keeps ONCE_EACH_RATES: there the carried-over V modes
-# are the main global mixing.
-WALL_RATES = (1.0, 1.0, 0.25, 8.0, 1.0 / BOUNDARY_FRACTION)
+# sweep; the V modes cost most of a sweep, and half of them keeps the lattice directions and the
+# apex mixed (a quarter starved the apex at F/p = 15). About 2-3x the worst grain's ESS per CPU
+# second at N = 30 under pressure (benchmarks/bench_wall_mixing.py). Friction keeps ONCE_EACH_RATES:
+# there the carried-over V modes are the main global mixing.
+WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
