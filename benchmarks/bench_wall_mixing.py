@@ -27,14 +27,20 @@ N = int(sys.argv[1]) if len(sys.argv) > 1 else 30
 SWEEPS = int(sys.argv[2]) if len(sys.argv) > 2 else 16384
 CASE = Case.build(N, 1.0, 1.0, float(sys.argv[3]) if len(sys.argv) > 3 else 10.0)
 BURN_IN, SEED, CHAINS = 4000, 2026, 4
-# (wheels, patches, V, strips, dense complement) moves per direction per sweep
+
+
+def _rates(v: float, strips: float) -> tuple[float, ...]:
+    """(wheels, patches, V, strips, dense complement) moves per direction per sweep."""
+    return ONCE_EACH_RATES[:2] + (v, strips) + ONCE_EACH_RATES[4:]
+
+
 VARIANTS = {"every direction once (before)": ONCE_EACH_RATES,
-            "V modes 1/4": (1.0, 1.0, 0.25, 1.0, ONCE_EACH_RATES[4]),
-            "strips 8x": (1.0, 1.0, 1.0, 8.0, ONCE_EACH_RATES[4]),
-            "V 1/4, strips 4x": (1.0, 1.0, 0.25, 4.0, ONCE_EACH_RATES[4]),
-            "V 1/4, strips 8x": (1.0, 1.0, 0.25, 8.0, ONCE_EACH_RATES[4]),
+            "V modes 1/4": _rates(0.25, 1.0),
+            "strips 8x": _rates(1.0, 8.0),
+            "V 1/4, strips 4x": _rates(0.25, 4.0),
+            "V 1/4, strips 8x": _rates(0.25, 8.0),
             "V 1/2, strips 8x (WALL_RATES)": WALL_RATES,
-            "V 1, strips 8x": (1.0, 1.0, 1.0, 8.0, ONCE_EACH_RATES[4])}
+            "V 1, strips 8x": _rates(1.0, 8.0)}
 if len(sys.argv) > 4:  # a subset, by position in VARIANTS
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in sys.argv[4].split(",")}
 SETUP = None

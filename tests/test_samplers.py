@@ -228,7 +228,8 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     from hexresponse.samplers import load_setup, prepare, save_setup
     from hexresponse.samplers.directions import ONCE_EACH_RATES, WALL_RATES
     case = Case.build(6, 1.0, 1.0, 3.0)
-    d = prepare(case, "hitandrun").directions
+    setup = prepare(case, "hitandrun")
+    d = setup.directions
     assert d.rates == WALL_RATES and d.n_v > 0 and d.n_strip > 0
     start, moves = d.groups()
     assert list(np.diff(start)) == d.sizes
@@ -237,7 +238,7 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
     assert prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions.rates == ONCE_EACH_RATES
     # a setup written before rates were stored moved every direction once per sweep
-    save_setup(prepare(case, "hitandrun"), tmp_path / "setup.npz")
+    save_setup(setup, tmp_path / "setup.npz")
     with np.load(tmp_path / "setup.npz") as z:
         np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "rates"})
     assert load_setup(case, tmp_path / "setup.npz").directions.rates == WALL_RATES

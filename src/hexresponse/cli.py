@@ -103,8 +103,8 @@ def main(argv=None) -> int:
         case = _case(args)
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
-        if sampler == "metropolis" and metropolis_refusal(case):
-            raise SamplerError(f"{case.describe()}: {metropolis_refusal(case)}")
+        if sampler == "metropolis" and (problem := metropolis_refusal(case)):
+            raise SamplerError(f"{case.describe()}: {problem}")
         burn_in = args.burn_in if args.burn_in is not None else args.sweeps // 10
         # before anything is built: an oversized case is refused by its estimate, in microseconds
         check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))

@@ -197,8 +197,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         label = f"config case #{n + 1} ({case.describe()})"
         s = _settings(entry, defaults, label)
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
-        if sampler == "metropolis" and metropolis_refusal(case):
-            raise ConfigError(f"{label}: {metropolis_refusal(case)}")
+        if sampler == "metropolis" and (problem := metropolis_refusal(case)):
+            raise ConfigError(f"{label}: {problem}")
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)

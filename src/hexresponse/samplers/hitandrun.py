@@ -4,9 +4,9 @@ A move picks a direction v (a self-stress from `directions`), computes the exact
 {t : f + t v >= 0} from the non-zeros of v, and draws t uniformly on it. Each move leaves
 the uniform measure on the polytope {f >= 0 : A f = b} invariant, and the directions
 span its affine hull, so the chain is exact for any right wall, pressure and overload.
-A sweep makes, per direction group, its size times its rate moves (`DirectionSet.groups`:
-strips 8 per direction, V modes one per two, the dense complement one per eight), each along a
-direction drawn at random within the group.
+A sweep makes, per direction group, its size times its rate moves (`DirectionSet.groups`; the
+rates are the set's, `directions.WALL_RATES` without friction), each along a direction drawn at
+random within the group.
 """
 from __future__ import annotations
 
