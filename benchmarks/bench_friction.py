@@ -2,8 +2,9 @@
 
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
-and for friction with and without the embedded frictionless V and strip modes (and with them at
-the frictionless default's move rates, strips 8x and half of the V modes), it runs
+and for friction: the default set (local patches, the embedded frictionless V and strip modes,
+the reaction exchanges, the wall group twice per sweep), the same with the wall group 4x, the
+set before the exchanges (every direction once), and local patches alone, it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
 the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
@@ -19,7 +20,7 @@ import numpy as np
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import WALL_RATES
+from hexresponse.samplers.directions import FRICTION_RATES, ONCE_EACH_RATES
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -52,9 +53,11 @@ def main() -> int:
           f"{'ESS min':>8} {'FOM':>8}")
     for regime, (p1, p2, F) in REGIMES.items():
         rows = [(0.0, "frictionless", {})]
+        before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
+        wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
-                 (("local + V + strips", {}), ("local only", {"with_global_modes": False}),
-                  ("l + V + strips, V/2 s8", {"rates": WALL_RATES}))]
+                 (("default (exchanges)", {}), ("exchanges, wall 4x", {"rates": wall_4x}),
+                  ("before: l + V + strips", before), ("local only", {**before, "with_global_modes": False}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
             print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "

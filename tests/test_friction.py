@@ -135,6 +135,29 @@ def test_frictional_directions_span_the_null_space_and_are_self_stresses():
     assert np.linalg.matrix_rank(dirs) == null
 
 
+@pytest.mark.parametrize("p2, F", [(0.0, 1.0), (1.0, 3.0)])
+def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p2, F):
+    from hexresponse.feasibility import analyse
+    from hexresponse.samplers.directions import exchange_modes
+    case = Case.build(6, 2.0 if p2 == 0 else 1.0, p2, F, mu=0.3)
+    system = case.system
+    hull = analyse(system)
+    pos = np.flatnonzero(hull.positive)
+    modes = exchange_modes(system, hull.positive).toarray()
+    assert modes.shape[0] >= 2
+    assert np.abs(system.A[:, pos] @ modes.T).max() < 1e-9
+    reactions = modes[:, np.searchsorted(pos, [system.wall_var(i) for i in range(case.N + 1)
+                                                if hull.positive[system.wall_var(i)]])]
+    # each mode trades reaction between its band's top and bottom rows (the sum is fixed by
+    # horizontal balance)
+    assert np.abs(reactions.sum(axis=1)).max() < 1e-9
+    for r in reactions:
+        moved = np.flatnonzero(np.abs(r) > 1e-9)
+        assert moved.size >= 2 and r[moved[0]] * r[moved[-1]] < 0
+    piston = Case.build(6, 2.0 if p2 == 0 else 1.0, p2, F, mu=0.3, right_wall="piston")
+    assert exchange_modes(piston.system, analyse(piston.system).positive).shape[0] == 0
+
+
 def test_under_pressure_the_frictional_hull_needs_no_lp_and_agrees_with_it():
     """Every frictionless force > 0 in the constructed state: its embedding is interior, and
     the LP finds the same support (everything)."""

@@ -13,6 +13,8 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   the slow mode of local moves (docs/performance.md);
 - wall strip modes: along each wall, in strips of L = 2, 4, 8, ... layers, the self-stress
   that moves most load along the wall column; they mix the slow wall mode under pressure;
+  with friction the wall group also holds the reaction exchanges (`exchange_modes`), which
+  trade horizontal load between two rows of the rigid wall, the slow mode at p2 = 0;
 - complement modes: an orthonormal basis of what wheels and patch modes leave out of
   the null space, computed once by sparse or dense linear algebra (none under pressure
   in every packing measured: wheels and patches span it).
@@ -212,6 +214,42 @@ def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) 
     return _stack_rows(cols, vals, int(positive.sum()))
 
 
+def exchange_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
+    """(n_modes, n_positive) self-stresses that move horizontal load between two layers' reactions
+    on the rigid right wall (none for a piston wall, whose reactions are fixed).
+
+    For layers i < k = i + L, L = 1, 2, 4, ... up to N, and starts i overlapping by half: the
+    self-stress supported on the band of layers i..k that changes most R_i - R_k (the projection
+    of that difference onto the band's null space). Horizontal balance fixes the reactions' sum,
+    so they can only trade load. With friction at p2 = 0 that trade is the slowest variable of
+    the local moves: the row forces outside the load's triangle all follow it (docs/statistics.md).
+    """
+    pk = system.packing
+    if not system.n_wall:
+        return sp.csr_matrix((0, int(positive.sum())))
+    A = system.A.tocsc()
+    reactions = _reactions_of_grain(system)
+    reduced = np.cumsum(positive) - 1
+    gaps = [2 ** k for k in range(int(np.log2(pk.N)) + 1)]
+    cols, vals = [], []
+    for gap in gaps:
+        for i in range(0, pk.N + 1 - gap, max(1, gap // 2)):
+            top, bottom = system.wall_var(i), system.wall_var(i + gap)
+            if not (positive[top] and positive[bottom]):
+                continue
+            band = set(np.flatnonzero((pk.layer_of >= i) & (pk.layer_of <= i + gap)).tolist())
+            support = _local_support(system, positive, band, reactions)
+            gradient = np.where(support == top, 1.0, 0.0) - np.where(support == bottom, 1.0, 0.0)
+            mode = _project_on_null_space(A[:, support], gradient)
+            norm = np.linalg.norm(mode)
+            if norm < 1e-9:
+                continue
+            keep = np.abs(mode) > 1e-12 * norm
+            cols.append(reduced[support[keep]])
+            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+    return _stack_rows(cols, vals, int(positive.sum()))
+
+
 def _stack_rows(cols: list[np.ndarray], vals: list[np.ndarray], n_columns: int) -> sp.csr_matrix:
     if not cols:
         return sp.csr_matrix((0, n_columns))
@@ -267,9 +305,11 @@ ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
 # Frictionless: the wall mode is the slowest and its strips are cheap, so they move 8 times per
 # sweep; the V modes cost most of a sweep, and half of them keeps the lattice directions and the
 # apex mixed (a quarter starved the apex at F/p = 15). About 2-3x the worst grain's ESS per CPU
-# second at N = 30 under pressure (benchmarks/bench_wall_mixing.py). Friction keeps ONCE_EACH_RATES:
-# there the carried-over V modes are the main global mixing.
+# second at N = 30 under pressure (benchmarks/bench_wall_mixing.py).
 WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
+# Friction: the wall group (strips and reaction exchanges) twice per sweep; the reaction trade is
+# the slow mode at p2 = 0 (benchmarks/bench_friction.py).
+FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
@@ -388,13 +428,15 @@ FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 var
 
 
 def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius: int = FRICTION_PATCH_RADIUS,
-                             rates: tuple[float, ...] = ONCE_EACH_RATES) -> DirectionSet:
+                             rates: tuple[float, ...] = FRICTION_RATES,
+                             with_exchange_modes: bool = True) -> DirectionSet:
     """Directions for the frictional system: around every grain, an orthonormal basis of the
     self-stresses supported on the contacts within `radius` of it (normal and tangential
     parts together, torque balanced), stored as the patch group; the frictionless V and wall
-    strip modes with t = 0 (`_embedded`), unless `with_global_modes` is False; and the dense
-    complement of the patch modes' span in the null space, so that the set spans it and the
-    sampler is exact."""
+    strip modes with t = 0 (`_embedded`), unless `with_global_modes` is False; the frictional
+    reaction exchanges (`exchange_modes`, with the strips in the wall group), unless
+    `with_exchange_modes` is False; and the dense complement of the patch modes' span in the
+    null space, so that the set spans it and the sampler is exact."""
     system = hull.system
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
@@ -404,8 +446,10 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
         frictionless = analyse(system.frictionless)
         v = _embedded(v_modes(system.frictionless, frictionless.positive), frictionless, hull)
         strips = _embedded(strip_modes(system.frictionless, frictionless.positive), frictionless, hull)
+    if with_exchange_modes:
+        strips = sp.vstack([strips, exchange_modes(system, hull.positive)]).tocsr()
     _check_self_stresses(A_sparse, (("frictional patch mode", local, 1e-9), ("V mode", v, 1e-9),
-                                    ("strip mode", strips, 1e-9)))
+                                    ("wall mode", strips, 1e-9)))
     boundary = boundary_modes(A_sparse, local)
     boundary[np.abs(boundary) < 1e-13] = 0.0
     n_boundary = boundary.shape[1]

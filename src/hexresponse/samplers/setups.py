@@ -10,7 +10,14 @@ from ..case import Case
 from ..feasibility import Hull, analyse
 from ..io import atomic_file
 from .base import SamplerError
-from .directions import ONCE_EACH_RATES, WALL_RATES, DirectionSet, direction_set, frictional_direction_set
+from .directions import (
+    FRICTION_RATES,
+    ONCE_EACH_RATES,
+    WALL_RATES,
+    DirectionSet,
+    direction_set,
+    frictional_direction_set,
+)
 
 
 @dataclass
@@ -24,14 +31,15 @@ class Setup:
 def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     """The setup of `case` for `sampler`. `options` choose the hit-and-run directions (rates, the
     moves per direction per sweep by group; without friction with_v_modes, with_local_modes and
-    with_strip_modes; with friction with_global_modes): the benchmarks use them to measure each
-    kind's gain."""
+    with_strip_modes; with friction with_global_modes and with_exchange_modes): the benchmarks use
+    them to measure each kind's gain."""
     hull = analyse(case.system)
     directions = None
     options = options or {}
     if sampler == "hitandrun" and case.mu:
         directions = frictional_direction_set(hull, options.get("with_global_modes", True),
-                                              rates=options.get("rates", ONCE_EACH_RATES))
+                                              rates=options.get("rates", FRICTION_RATES),
+                                              with_exchange_modes=options.get("with_exchange_modes", True))
     elif sampler == "hitandrun":
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", WALL_RATES))
