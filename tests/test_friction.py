@@ -148,12 +148,11 @@ def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p
     assert np.abs(system.A[:, pos] @ modes.T).max() < 1e-9
     reactions = modes[:, np.searchsorted(pos, [system.wall_var(i) for i in range(case.N + 1)
                                                 if hull.positive[system.wall_var(i)]])]
-    # each mode trades reaction between its band's top and bottom rows (the sum is fixed by
-    # horizontal balance)
+    # each mode trades reaction between rows (horizontal balance fixes the sum), and together
+    # they reach every trade
     assert np.abs(reactions.sum(axis=1)).max() < 1e-9
-    for r in reactions:
-        moved = np.flatnonzero(np.abs(r) > 1e-9)
-        assert moved.size >= 2 and r[moved[0]] * r[moved[-1]] < 0
+    assert all(np.count_nonzero(np.abs(r) > 1e-9) >= 2 for r in reactions)
+    assert np.linalg.matrix_rank(reactions, tol=1e-9) == reactions.shape[1] - 1
     piston = Case.build(6, 2.0 if p2 == 0 else 1.0, p2, F, mu=0.3, right_wall="piston")
     assert exchange_modes(piston.system, analyse(piston.system).positive).shape[0] == 0
 

@@ -219,10 +219,12 @@ def exchange_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
     on the rigid right wall (none for a piston wall, whose reactions are fixed).
 
     For layers i < k = i + L, L = 1, 2, 4, ... up to N, and starts i overlapping by half: the
-    self-stress supported on the band of layers i..k that changes most R_i - R_k (the projection
-    of that difference onto the band's null space). Horizontal balance fixes the reactions' sum,
-    so they can only trade load. With friction at p2 = 0 that trade is the slowest variable of
-    the local moves: the row forces outside the load's triangle all follow it (docs/statistics.md).
+    self-stress supported on the band of layers i..i + 2L that changes most R_i - R_k (the
+    projection of that difference onto the band's null space; the band reaches L layers below k
+    because the trade needs room to carry its vertical parts down, and bands of i..k alone
+    mostly have no such self-stress). Horizontal balance fixes the reactions' sum, so they can
+    only trade load. With friction at p2 = 0 that trade is the slowest variable of the local
+    moves: the row forces outside the load's triangle all follow it (docs/statistics.md).
     """
     pk = system.packing
     if not system.n_wall:
@@ -237,7 +239,7 @@ def exchange_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
             top, bottom = system.wall_var(i), system.wall_var(i + gap)
             if not (positive[top] and positive[bottom]):
                 continue
-            band = set(np.flatnonzero((pk.layer_of >= i) & (pk.layer_of <= i + gap)).tolist())
+            band = set(np.flatnonzero((pk.layer_of >= i) & (pk.layer_of <= i + 2 * gap)).tolist())
             support = _local_support(system, positive, band, reactions)
             gradient = np.where(support == top, 1.0, 0.0) - np.where(support == bottom, 1.0, 0.0)
             mode = _project_on_null_space(A[:, support], gradient)
