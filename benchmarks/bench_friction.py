@@ -2,9 +2,10 @@
 
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
-and for friction: the default set (local patches, the embedded frictionless V and strip modes,
-the reaction exchanges, the wall group twice per sweep), the same with the wall group 4x, the
-set before the exchanges (every direction once), and local patches alone, it runs
+and for friction: local patches, the embedded frictionless V and strip modes and the reaction
+exchanges, with the wall group twice per sweep (the default at p2 = 0) and 4x; the same without
+the exchanges, every direction once (the default under pressure, and the set before the
+exchanges at p2 = 0); and local patches alone, it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
 the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
@@ -56,8 +57,9 @@ def main() -> int:
         before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
         wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
-                 (("default (exchanges)", {}), ("exchanges, wall 4x", {"rates": wall_4x}),
-                  ("before: l + V + strips", before), ("local only", {**before, "with_global_modes": False}))]
+                 (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES}),
+                  ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x}),
+                  ("no exchanges", before), ("local only", {**before, "with_global_modes": False}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
             print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "

@@ -309,8 +309,9 @@ ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
 # apex mixed (a quarter starved the apex at F/p = 15). About 2-3x the worst grain's ESS per CPU
 # second at N = 30 under pressure (benchmarks/bench_wall_mixing.py).
 WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
-# Friction: the wall group (strips and reaction exchanges) twice per sweep; the reaction trade is
-# the slow mode at p2 = 0 (benchmarks/bench_friction.py).
+# Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
+# trade is the slow mode there (benchmarks/bench_friction.py). Under pressure friction keeps
+# ONCE_EACH_RATES and no exchanges: there they cost more than they gain.
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
@@ -430,16 +431,21 @@ FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 var
 
 
 def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius: int = FRICTION_PATCH_RADIUS,
-                             rates: tuple[float, ...] = FRICTION_RATES,
-                             with_exchange_modes: bool = True) -> DirectionSet:
+                             rates: tuple[float, ...] | None = None,
+                             with_exchange_modes: bool | None = None) -> DirectionSet:
     """Directions for the frictional system: around every grain, an orthonormal basis of the
     self-stresses supported on the contacts within `radius` of it (normal and tangential
     parts together, torque balanced), stored as the patch group; the frictionless V and wall
     strip modes with t = 0 (`_embedded`), unless `with_global_modes` is False; the frictional
-    reaction exchanges (`exchange_modes`, with the strips in the wall group), unless
-    `with_exchange_modes` is False; and the dense complement of the patch modes' span in the
-    null space, so that the set spans it and the sampler is exact."""
+    reaction exchanges (`exchange_modes`, with the strips in the wall group), by default only
+    without top pressure, where they pay; and the dense complement of the patch modes' span in
+    the null space, so that the set spans it and the sampler is exact. Rates default to
+    FRICTION_RATES with the exchanges and to ONCE_EACH_RATES without."""
     system = hull.system
+    if with_exchange_modes is None:
+        with_exchange_modes = system.loads.p2 == 0
+    if rates is None:
+        rates = FRICTION_RATES if with_exchange_modes else ONCE_EACH_RATES
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
     local = patch_modes(system, hull.positive, radius, centres=range(system.packing.n_grains))

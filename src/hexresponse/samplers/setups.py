@@ -11,7 +11,6 @@ from ..feasibility import Hull, analyse
 from ..io import atomic_file
 from .base import SamplerError
 from .directions import (
-    FRICTION_RATES,
     ONCE_EACH_RATES,
     WALL_RATES,
     DirectionSet,
@@ -38,8 +37,8 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     options = options or {}
     if sampler == "hitandrun" and case.mu:
         directions = frictional_direction_set(hull, options.get("with_global_modes", True),
-                                              rates=options.get("rates", FRICTION_RATES),
-                                              with_exchange_modes=options.get("with_exchange_modes", True))
+                                              rates=options.get("rates"),
+                                              with_exchange_modes=options.get("with_exchange_modes"))
     elif sampler == "hitandrun":
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", WALL_RATES))
