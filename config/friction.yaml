@@ -4,9 +4,11 @@
 #   .venv/bin/snakemake -j2 --configfile config/extended.yaml config/friction.yaml
 # Snakemake merges this file into the grid's config: `figures` gains fig9, and `extra_cases`
 # (appended to `cases`) holds the frictional cases, which always use hit-and-run.
+# At p2 = 0 the reaction exchanges make mu <= 0.3 cheap to mix (docs/performance.md, friction):
+# four times the quick preset's work cap lets those two converge (about 2 CPU minutes a chain).
 extra_cases:
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
   - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1}
   - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3}
