@@ -52,10 +52,10 @@ def main() -> int:
     print(f"N = {args.N}, {args.chains} chains x {args.sweeps} sweeps, dispersed starts")
     print(f"{'regime':<9} {'mu':>4} {'directions':<22} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
           f"{'ESS min':>8} {'FOM':>8}")
+    before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
+    wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
     for regime, (p1, p2, F) in REGIMES.items():
         rows = [(0.0, "frictionless", {})]
-        before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
-        wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
                  (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES}),
                   ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x}),

@@ -238,10 +238,10 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
     # friction: the reaction exchanges and their wall rate at p2 = 0 only
     pressure = prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions
-    no_top = prepare(Case.build(3, 2.0, 0.0, 1.0, mu=0.3), "hitandrun").directions
+    no_top_case = Case.build(3, 2.0, 0.0, 1.0, mu=0.3)
+    no_top = prepare(no_top_case, "hitandrun").directions
     assert pressure.rates == ONCE_EACH_RATES and no_top.rates == FRICTION_RATES
-    assert no_top.n_strip > prepare(Case.build(3, 2.0, 0.0, 1.0, mu=0.3), "hitandrun",
-                                    {"with_exchange_modes": False}).directions.n_strip
+    assert no_top.n_strip > prepare(no_top_case, "hitandrun", {"with_exchange_modes": False}).directions.n_strip
     # a setup written before rates were stored moved every direction once per sweep
     save_setup(setup, tmp_path / "setup.npz")
     with np.load(tmp_path / "setup.npz") as z:

@@ -203,14 +203,7 @@ def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) 
                 if support.size == 0:
                     continue
                 gradient = np.asarray(W_map[wall][:, support].sum(axis=0)).ravel()
-                mode = _project_on_null_space(A[:, support], gradient)
-                norm = np.linalg.norm(mode)
-                if norm < 1e-9:
-                    continue
-                mode /= norm
-                keep = np.abs(mode) > 1e-12
-                cols.append(reduced[support[keep]])
-                vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+                _append_steepest_mode(A[:, support], support, gradient, reduced, cols, vals)
     return _stack_rows(cols, vals, int(positive.sum()))
 
 
@@ -242,14 +235,23 @@ def exchange_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
             band = set(np.flatnonzero((pk.layer_of >= i) & (pk.layer_of <= i + 2 * gap)).tolist())
             support = _local_support(system, positive, band, reactions)
             gradient = np.where(support == top, 1.0, 0.0) - np.where(support == bottom, 1.0, 0.0)
-            mode = _project_on_null_space(A[:, support], gradient)
-            norm = np.linalg.norm(mode)
-            if norm < 1e-9:
-                continue
-            keep = np.abs(mode) > 1e-12 * norm
-            cols.append(reduced[support[keep]])
-            vals.append(mode[keep] / np.linalg.norm(mode[keep]))
+            _append_steepest_mode(A[:, support], support, gradient, reduced, cols, vals)
     return _stack_rows(cols, vals, int(positive.sum()))
+
+
+def _append_steepest_mode(sub, support: np.ndarray, gradient: np.ndarray, reduced: np.ndarray,
+                          cols: list, vals: list) -> None:
+    """Append to (cols, vals) the unit self-stress on `support` (sub = A[:, support]) that changes
+    most the observable whose gradient there is `gradient`, in reduced columns; nothing if the
+    support has no self-stress that changes it."""
+    mode = _project_on_null_space(sub, gradient)
+    norm = np.linalg.norm(mode)
+    if norm < 1e-9:
+        return
+    mode /= norm
+    keep = np.abs(mode) > 1e-12
+    cols.append(reduced[support[keep]])
+    vals.append(mode[keep] / np.linalg.norm(mode[keep]))
 
 
 def _stack_rows(cols: list[np.ndarray], vals: list[np.ndarray], n_columns: int) -> sp.csr_matrix:
