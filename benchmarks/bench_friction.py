@@ -4,8 +4,8 @@ Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
 and for friction: local patches, the embedded frictionless V and strip modes and the reaction
 exchanges, with the wall group twice per sweep (the default at p2 = 0) and 4x; the same without
-the exchanges, every direction once (the default under pressure, and the set before the
-exchanges at p2 = 0); and local patches alone, it runs
+the exchanges, with the strips 4x per sweep (the default under pressure) and every direction
+once (the set before either choice); and local patches alone, it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
 the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
@@ -21,7 +21,7 @@ import numpy as np
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import FRICTION_RATES, ONCE_EACH_RATES
+from hexresponse.samplers.directions import FRICTION_PRESSURE_RATES, FRICTION_RATES, ONCE_EACH_RATES
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -50,7 +50,7 @@ def main() -> int:
     parser.add_argument("--chains", type=int, default=4)
     args = parser.parse_args()
     print(f"N = {args.N}, {args.chains} chains x {args.sweeps} sweeps, dispersed starts")
-    print(f"{'regime':<9} {'mu':>4} {'directions':<22} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
+    print(f"{'regime':<9} {'mu':>4} {'directions':<24} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
           f"{'ESS min':>8} {'FOM':>8}")
     before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
     wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
@@ -59,10 +59,11 @@ def main() -> int:
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
                  (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES}),
                   ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x}),
+                  ("no exchanges, strips 4x", {"with_exchange_modes": False, "rates": FRICTION_PRESSURE_RATES}),
                   ("no exchanges", before), ("local only", {**before, "with_global_modes": False}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
-            print(f"{regime:<9} {mu:>4g} {label:<22} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "
+            print(f"{regime:<9} {mu:>4g} {label:<24} {m['setup']:>7.1f} {m['us']:>8.0f} {m['rhat']:>9.4f} "
                   f"{m['ess']:>8.0f} {m['fom']:>8.1f}", flush=True)
     return 0
 

@@ -226,7 +226,7 @@ def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
 
 def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_path):
     from hexresponse.samplers import load_setup, prepare, save_setup
-    from hexresponse.samplers.directions import FRICTION_RATES, ONCE_EACH_RATES, WALL_RATES
+    from hexresponse.samplers.directions import FRICTION_PRESSURE_RATES, FRICTION_RATES, ONCE_EACH_RATES, WALL_RATES
     case = Case.build(6, 1.0, 1.0, 3.0)
     setup = prepare(case, "hitandrun")
     d = setup.directions
@@ -236,11 +236,12 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, WALL_RATES)]
     assert moves[3] == 8 * d.n_strip and moves[2] == -(-d.n_v // 2)
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
-    # friction: the reaction exchanges and their wall rate at p2 = 0 only
+    # friction: the reaction exchanges and their wall rate at p2 = 0 only; strips 4x under pressure
     pressure = prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions
     no_top_case = Case.build(3, 2.0, 0.0, 1.0, mu=0.3)
     no_top = prepare(no_top_case, "hitandrun").directions
-    assert pressure.rates == ONCE_EACH_RATES and no_top.rates == FRICTION_RATES
+    assert pressure.rates == FRICTION_PRESSURE_RATES and no_top.rates == FRICTION_RATES
+    assert pressure.n_strip > 0 and pressure.groups()[1][3] == 4 * pressure.n_strip
     assert no_top.n_strip > prepare(no_top_case, "hitandrun", {"with_exchange_modes": False}).directions.n_strip
     # a setup written before rates were stored moved every direction once per sweep
     save_setup(setup, tmp_path / "setup.npz")

@@ -312,9 +312,11 @@ ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
 # second at N = 30 under pressure (benchmarks/bench_wall_mixing.py).
 WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
-# trade is the slow mode there (benchmarks/bench_friction.py). Under pressure friction keeps
-# ONCE_EACH_RATES and no exchanges: there they cost more than they gain.
+# trade is the slow mode there (benchmarks/bench_friction.py).
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
+# Friction under pressure: no exchanges (they cost more than they gain), and the carried-over
+# strips 4x per sweep, for the left-wall mode that limits those chains as without friction.
+FRICTION_PRESSURE_RATES = (1.0, 1.0, 1.0, 4.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
@@ -442,12 +444,12 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     reaction exchanges (`exchange_modes`, with the strips in the wall group), by default only
     without top pressure, where they pay; and the dense complement of the patch modes' span in
     the null space, so that the set spans it and the sampler is exact. Rates default to
-    FRICTION_RATES with the exchanges and to ONCE_EACH_RATES without."""
+    FRICTION_RATES with the exchanges and to FRICTION_PRESSURE_RATES without."""
     system = hull.system
     if with_exchange_modes is None:
         with_exchange_modes = system.loads.p2 == 0
     if rates is None:
-        rates = FRICTION_RATES if with_exchange_modes else ONCE_EACH_RATES
+        rates = FRICTION_RATES if with_exchange_modes else FRICTION_PRESSURE_RATES
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
     local = patch_modes(system, hull.positive, radius, centres=range(system.packing.n_grains))
