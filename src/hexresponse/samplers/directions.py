@@ -20,7 +20,8 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   in every packing measured: wheels and patches span it).
 Wheels, patches and the complement span the null space, which makes the sampler exact;
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
-(`WALL_RATES` without friction). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
+(`WALL_RATES` without friction; with it `FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES`
+under pressure). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
 by `setups`.
 """
 from __future__ import annotations
