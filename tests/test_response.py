@@ -80,6 +80,12 @@ def test_merge_warns_once_through_warnings_when_chains_disagree():
     with pytest.warns(NotConvergedWarning, match="has NOT converged") as caught:
         bad = merge_chains(case, _chains(case, [0.0, 0.0, 0.0, 0.5]))
     assert len(caught) == 1 and int(bad.attrs["converged"]) == 0
+    assert int(bad.attrs["sweeps_needed"]) == -1 and "planning estimates" not in str(caught[0].message)
+    # with a plan, the report names the sweeps per chain the slowest packing's chains would need
+    planned = [ds.assign_attrs(required_sweeps=r) for ds, r in zip(_chains(case, [0.0, 0.0, 0.0, 0.5]),
+                                                                  (9000.5, 9000.5, 12000.2, 9000.5))]
+    with pytest.warns(NotConvergedWarning, match="estimates 12001 sweeps per chain, against 2048 run"):
+        assert int(merge_chains(case, planned).attrs["sweeps_needed"]) == 12001
     with pytest.warns(TargetMissedWarning, match="MISSED its error target"):
         merge_chains(case, _chains(case, [0.0] * 4), target=PrecisionTarget(abs_err=1e-6))
 
@@ -156,8 +162,11 @@ def test_extension_job_writes_a_chain_file_that_joins(tmp_path, extra):
     spec = ChainSpec(case, "hitandrun", 32, 32, 1)
     save_setup(prepare(case, "hitandrun"), tmp_path / "setup.npz")
     write_atomic(sample_chain(case, "hitandrun", 64, 0, 32, 1, 0), tmp_path / "chain0.nc")
-    (tmp_path / "plan.json").write_text(json.dumps({"extra_sweeps": extra, "cap_hit": False}))
+    plan = {"extra_sweeps": extra, "cap_hit": False, "required_sweeps": 1234.0}
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
     extension_job(spec, 0, tmp_path / "setup.npz", tmp_path / "chain0.nc", tmp_path / "plan.json",
                   tmp_path / "extension0.nc")
     joined = join_extension(xr.load_dataset(tmp_path / "chain0.nc"), xr.load_dataset(tmp_path / "extension0.nc"))
     assert joined.attrs["sweeps"] == 64 + extra and joined.sizes["batch"] == 32 + extra // 2
+    # the second round's estimate of the sweeps needed rides on the joined chain, to the merge
+    assert joined.attrs["required_sweeps"] == 1234.0

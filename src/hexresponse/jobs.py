@@ -147,14 +147,17 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
     planned = json.loads(Path(plan).read_text())
     extra = int(planned["extra_sweeps"])
     done = xr.load_dataset(production)
+    # the second round's estimate of the sweeps per chain the targets need, reported at the merge
+    required = float(planned.get("required_sweeps") or done.attrs.get("required_sweeps", 0.0))
     if extra == 0:  # netCDF cannot store a dimension of length 0: an empty extension has no batches at all
-        empty = xr.Dataset({"state": done["state"]}, attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": 2})
+        empty = xr.Dataset({"state": done["state"]}, attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": 2,
+                                                            "required_sweeps": required})
         write_atomic(empty, out)
         return
     batch_size = int(done.attrs["batch_size"])
     ds = sample_chain(spec.case, spec.sampler, extra, 0, extra // batch_size, spec.seed, chain, quiet=False,
                       start=done["state"].values, stage=2, setup=load_setup(spec.case, setup),
-                      attrs={"cap_hit": int(planned["cap_hit"])})
+                      attrs={"cap_hit": int(planned["cap_hit"]), "required_sweeps": required})
     write_atomic(ds, out)
 
 
@@ -267,7 +270,8 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
                          "target_rel_err": float(a.get("target_rel_err", np.nan)),
                          "target_met": int(a.get("target_met", -1)),
                          "target_worst_ratio": float(a.get("target_worst_ratio", np.nan)),
-                         "cap_hit": bool(int(a.get("cap_hit", 0)))})
+                         "cap_hit": bool(int(a.get("cap_hit", 0))),
+                         "sweeps_needed": int(a.get("sweeps_needed", -1))})
     table = pd.DataFrame(rows)
     unconverged = int((~table.converged).sum())
     if unconverged:  # each case was warned about at its merge; the summary says how many

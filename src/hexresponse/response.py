@@ -182,6 +182,8 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.D
     """One chain from its production run and its extension (same batch size): batches
     concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added."""
     if extension is None or "W_batch" not in extension or extension.sizes.get("batch", 0) == 0:
+        if extension is not None and "required_sweeps" in extension.attrs:  # the second round's estimate
+            return production.assign_attrs(required_sweeps=float(extension.attrs["required_sweeps"]))
         return production
     if int(extension.attrs["batch_size"]) != int(production.attrs["batch_size"]):
         raise ValueError("an extension must keep its chain's batch size")
@@ -200,6 +202,8 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.D
     joined.attrs.update(sweeps=n1 + n2, cpu_seconds=float(production.attrs["cpu_seconds"])
                         + float(extension.attrs["cpu_seconds"]), extension_sweeps=n2,
                         cap_hit=int(int(production.attrs.get("cap_hit", 0)) or int(extension.attrs.get("cap_hit", 0))))
+    if "required_sweeps" in extension.attrs:
+        joined.attrs["required_sweeps"] = float(extension.attrs["required_sweeps"])
     return joined
 
 
@@ -246,6 +250,14 @@ def force_distribution(chains: list[xr.Dataset]) -> xr.Dataset:
                       coords=coords, attrs={})
 
 
+def sweeps_needed(chains: list[xr.Dataset]) -> int:
+    """The sweeps per chain the planning rounds estimate for every target (error, ESS, R-hat)
+    of these chains' packings: the largest chain's `required_sweeps` (the second round's where
+    it ran), at most the sweeps run where the targets were met; -1 where no plan was made."""
+    need = max((float(ds.attrs.get("required_sweeps", 0.0)) for ds in chains), default=0.0)
+    return int(np.ceil(need)) if need > 0 else -1
+
+
 def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset] | None = None,
                  config: dict | None = None, warn=True, target: PrecisionTarget | None = None,
                  history: str | None = None) -> xr.Dataset:
@@ -282,6 +294,7 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
         rhat_limit=RHAT_LIMIT, ess_limit=ESS_LIMIT,
         acceptance=float(np.mean([ds.attrs["acceptance"] for ds in loaded])),
         cpu_seconds=float(sum(ds.attrs["cpu_seconds"] for ds in loaded + list(unloaded or []))),
+        sweeps_needed=sweeps_needed(loaded + list(unloaded or [])),
         config=config or {})
     ds = response_dataset(case, s.mean, s.err, W0, W0_err, attrs,
                           extra_vars={"rhat": s.rhat, "ess": s.ess, "ess_bulk": s.ess_bulk, "ess_tail": s.ess_tail,
@@ -306,7 +319,10 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
         warnings.warn(f"{case.describe()} has NOT converged: rhat_max={overall.rhat_max:.4f} (limit {RHAT_LIMIT}) "
                       f"at grain {where(overall.rhat_worst)} of the {rhat_chains} chains, bulk ess_min="
                       f"{overall.ess_bulk_min:.0f} (limit {ESS_LIMIT:.0f}) at grain {where(overall.ess_worst)} of the "
-                      f"{ess_chains} chains; run longer chains", NotConvergedWarning, stacklevel=2)
+                      f"{ess_chains} chains; run longer chains"
+                      + (f" (the planning estimates {attrs['sweeps_needed']} sweeps per chain, against "
+                         f"{attrs['sweeps']} run)" if attrs["sweeps_needed"] > 0 else ""),
+                      NotConvergedWarning, stacklevel=2)
     return ds
 
 
