@@ -8,7 +8,7 @@
 # four times the quick preset's work cap lets those two converge (about 2 CPU minutes a chain).
 # Under pressure the left-wall mode is slow, as without friction: with the strips moved 4x per
 # sweep, five times the cap (65 536 sweeps, about 2.5 CPU minutes a chain) converges mu = 0.1 and
-# 0.5, and mu = 0.3 and 1 take about nine times (114 688 sweeps).
+# 0.5, and mu = 0.3 and 1 take about nine times (113 664 sweeps).
 extra_cases:
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
