@@ -2,6 +2,7 @@
 import inspect
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from hexresponse import figures
@@ -35,3 +36,15 @@ def test_layer_and_edge_lookups():
             assert pk.X[pk.grain_index(i, pk.edge_column(i, side))] == pk.X0 + sign * i / 2
     narrow = Packing(6, 5)   # the lattice directions leave the packing: the nearest end grain
     assert narrow.edge_column(6, "left") == 0 and narrow.edge_column(6, "right") == 4
+
+
+def test_against_mu_draws_only_the_unconverged_cases_hollow():
+    import matplotlib.pyplot as plt
+
+    from hexresponse.figures import _against_mu
+    cases = [{"edge": 0.12, "edge_err": 0.001}, {"edge": 0.09, "edge_err": 0.001}, {"edge": 0.04, "edge_err": 0.002}]
+    fig, ax = plt.subplots()
+    _against_mu(ax, cases, "edge", np.array([0.0, 0.3, 1.0]), np.array([True, True, False]), "C0", "edge")
+    hollow = [line for line in ax.lines if line.get_markerfacecolor() in ("white", (1.0, 1.0, 1.0, 1.0))]
+    assert len(hollow) == 1 and list(hollow[0].get_xdata()) == [1.0] and list(hollow[0].get_ydata()) == [0.04]
+    plt.close(fig)

@@ -432,6 +432,16 @@ def geometry_sketch(packing: Packing, stem) -> None:
     save(fig, stem)
 
 
+def _against_mu(ax, cases: list[dict], key: str, mu: np.ndarray, converged: np.ndarray, color: str,
+                label: str) -> None:
+    """cases' `key` (with its `key`_err) against mu: one line with error bars, the marker of each
+    case filled where it converged and hollow where it did not."""
+    value = np.array([c[key] for c in cases], float)
+    ax.errorbar(mu, value, yerr=[c[f"{key}_err"] for c in cases], color=color, marker="o", ms=3.5, capsize=2,
+                lw=1, label=label)
+    ax.plot(mu[~converged], value[~converged], "o", ms=3.5, color=color, mfc="white", zorder=3)
+
+
 def fig9_friction(responses: list[xr.Dataset], friction: dict, stem) -> None:
     """Friction, one row per regime (p2 = 0; pressure): G across the layers z = 1/4, 1/2 and 3/4
     for each mu, and at z = 1/2 against mu the peak width (grains) and G on the lattice
@@ -458,22 +468,19 @@ def fig9_friction(responses: list[xr.Dataset], friction: dict, stem) -> None:
         ax = axes[r, 3]
         cases = [rows[Case.from_attrs(ds.attrs).name] for ds in group]
         mu = np.array([c["mu"] for c in cases])
-        ok = all(c["converged"] for c in cases)
-        kw = dict(marker="o", ms=3.5, capsize=2, lw=1, ls="-" if ok else ":")
-        ax.errorbar(mu, [c["edge"] for c in cases], yerr=[c["edge_err"] for c in cases], color="C0",
-                    mfc="C0" if ok else "none", label="G on the lattice directions", **kw)
-        ax.errorbar(mu, [c["centre"] for c in cases], yerr=[c["centre_err"] for c in cases], color="C2",
-                    mfc="C2" if ok else "none", label="G on the centre line", **kw)
+        converged = np.array([bool(c["converged"]) for c in cases])
         ax.set_xlabel("μ")
         ax.set_ylabel("G at z = 1/2")
+        _against_mu(ax, cases, "edge", mu, converged, "C0", "G on the lattice directions")
+        _against_mu(ax, cases, "centre", mu, converged, "C2", "G on the centre line")
         twin = ax.twinx()
-        twin.errorbar(mu, [c["width"] for c in cases], yerr=[c["width_err"] for c in cases], color="C3",
-                      mfc="C3" if ok else "none", label="peak width (grains)", **kw)
+        _against_mu(twin, cases, "width", mu, converged, "C3", "peak width (grains)")
         twin.set_ylabel("peak width (grains)", color="C3")
         twin.grid(False)
         handles = ax.get_legend_handles_labels()[0] + twin.get_legend_handles_labels()[0]
-        ax.legend(handles, [h.get_label() for h in handles], fontsize=6,
-                  title=None if ok else "NOT CONVERGED", title_fontsize=6)
+        unconverged = ", ".join(f"{m:g}" for m in mu[~converged])
+        title = f"NOT CONVERGED (hollow): μ = {unconverged}" if unconverged else None
+        ax.legend(handles, [h.get_label() for h in handles], fontsize=6, title=title, title_fontsize=6)
         ax.set_title(f"{regime}: against μ, z = 1/2", fontsize=8)
     axes[0, 0].legend(fontsize=6)
     axes[1, 0].legend(fontsize=6)
