@@ -181,9 +181,9 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
 def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.Dataset:
     """One chain from its production run and its extension (same batch size): batches
     concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added."""
+    if extension is not None and "required_sweeps" in extension.attrs:  # the second round's estimate
+        production = production.assign_attrs(required_sweeps=float(extension.attrs["required_sweeps"]))
     if extension is None or "W_batch" not in extension or extension.sizes.get("batch", 0) == 0:
-        if extension is not None and "required_sweeps" in extension.attrs:  # the second round's estimate
-            return production.assign_attrs(required_sweeps=float(extension.attrs["required_sweeps"]))
         return production
     if int(extension.attrs["batch_size"]) != int(production.attrs["batch_size"]):
         raise ValueError("an extension must keep its chain's batch size")
@@ -202,8 +202,6 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.D
     joined.attrs.update(sweeps=n1 + n2, cpu_seconds=float(production.attrs["cpu_seconds"])
                         + float(extension.attrs["cpu_seconds"]), extension_sweeps=n2,
                         cap_hit=int(int(production.attrs.get("cap_hit", 0)) or int(extension.attrs.get("cap_hit", 0))))
-    if "required_sweeps" in extension.attrs:
-        joined.attrs["required_sweeps"] = float(extension.attrs["required_sweeps"])
     return joined
 
 
