@@ -5,7 +5,15 @@ import scipy.sparse as sp
 
 from hexresponse.case import Case
 from hexresponse.exact import exact_response
-from hexresponse.feasibility import analyse, constructed_state
+from hexresponse.feasibility import (
+    _hinged_rows,
+    analyse,
+    analyse_lp,
+    constructed_hull,
+    constructed_state,
+    light_cone_hull,
+    proves_zero,
+)
 from hexresponse.forces import ForceSystem, FrictionalForceSystem
 from hexresponse.samplers import prepare, run_chain
 from hexresponse.statistics import summarise
@@ -137,7 +145,6 @@ def test_frictional_directions_span_the_null_space_and_are_self_stresses():
 
 @pytest.mark.parametrize("p2, F", [(0.0, 1.0), (1.0, 3.0)])
 def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p2, F):
-    from hexresponse.feasibility import analyse
     from hexresponse.samplers.directions import exchange_modes
     case = Case.build(6, 2.0 if p2 == 0 else 1.0, p2, F, mu=0.3)
     system = case.system
@@ -160,11 +167,49 @@ def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p
 def test_under_pressure_the_frictional_hull_needs_no_lp_and_agrees_with_it():
     """Every frictionless force > 0 in the constructed state: its embedding is interior, and
     the LP finds the same support (everything)."""
-    from hexresponse.feasibility import analyse_lp, constructed_hull
-
     system = Case.build(4, 1.0, 1.0, 3.0, mu=0.3).system
     hull = constructed_hull(system)
     assert hull is not None and hull.positive.all() and hull.margin > 0
     assert np.abs(system.A @ hull.interior - system.b).max() < 1e-12
     assert analyse_lp(system).positive.all()
     assert constructed_hull(Case.build(4, 2.0, 0.0, 1.0, mu=0.3).system) is None  # p2 = 0: the LP decides
+
+
+@pytest.mark.parametrize("N,P,p1,wall", [(2, 5, 2.0, "piston"), (4, 9, 0.7, "rigid"), (6, 9, 2.0, "rigid"),
+                                         (8, 17, 2.0, "rigid"), (6, 13, 2.0, "piston")])
+@pytest.mark.parametrize("mu", [0.1, 0.45])
+def test_light_cone_hull_is_the_lp_hull(N, P, p1, wall, mu):
+    """Below tan 30 degrees the proven hull (no LP) is the one the LP finds, where it solves:
+    both walls, both p1 regimes, and a packing narrower than the triangle (P < 2N + 1)."""
+    system = Case.build(N, p1, 0.0, 1.0, P=P, right_wall=wall, mu=mu).system
+    proven, lp = light_cone_hull(system), analyse_lp(system)
+    assert proven is not None and np.array_equal(proven.positive, lp.positive)
+    assert system.residual(proven.interior) < 1e-12 and proven.interior[proven.positive].min() > 0
+    assert np.all(proven.interior[~proven.positive] == 0)
+
+
+def test_the_light_cone_proof_can_fail():
+    """The check is not vacuous: a motion that slows too little per layer closes a diagonal
+    (mu = 0.5 needs kappa < 0.104), and at mu = 0.6 > tan 30 degrees, where load does leave
+    the triangle (N = 1, P = 5), no rate proves it stays."""
+    def motion(system, kappa):
+        frictionless = analyse(system.frictionless)
+        carried = system.frictionless.W(frictionless.interior) > 0
+        positive = np.asarray(system.embedding @ frictionless.positive.astype(float)).ravel() > 0
+        return _hinged_rows(system, carried, kappa), positive
+
+    system = Case.build(4, 2.0, 0.0, 1.0, P=9, mu=0.5).system
+    assert proves_zero(system, *motion(system, 0.05))
+    assert not proves_zero(system, *motion(system, 0.2))
+    leaking = Case.build(1, 2.0, 0.0, 1.0, P=5, mu=0.6).system
+    assert light_cone_hull(leaking) is None
+    assert not any(proves_zero(leaking, *motion(leaking, kappa)) for kappa in (1e-6, 1e-3, 0.1, 0.5))
+
+
+def test_mu_half_at_p2_zero_has_the_frictionless_hull_where_the_lp_fails():
+    """N = 12, mu = 0.5: the LP fails on this hull, the proof gives it, twice the frictionless
+    support (both cone edges of every contact that can carry force)."""
+    case = Case.build(12, 2.0, 0.0, 1.0, mu=0.5)
+    hull, frictionless = analyse(case.system), analyse(case.system.frictionless)
+    n_contact = int(frictionless.positive[:case.system.n_contacts].sum())
+    assert hull.n_free == 2 * n_contact + int(frictionless.positive[case.system.n_contacts:].sum())

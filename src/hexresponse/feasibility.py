@@ -230,10 +230,82 @@ def constructed_hull(system: ForceSystem) -> Hull | None:
     return Hull(system, positive, f, float(f[positive].min()))
 
 
+def _hinged_rows(system: ForceSystem, carried: np.ndarray, kappa: float) -> np.ndarray:
+    """(3 n_grains,) the virtual motion of `light_cone_hull` as a vector on A's rows: the
+    grains that carry nothing, row by row, turn rigidly about the horizontal contact where
+    their row meets the carried block, lifting their far ends; layer i turns at rate kappa^i.
+    Rows y = (v_x, v_y, -omega/2) per grain: the torque row sums t, and the torque is -t/2.
+    None where some layer's carried grains are not one block."""
+    pk = system.packing
+    y = np.zeros((pk.n_grains, 3))
+    for i in range(pk.N + 1):
+        grains = np.arange(pk.row_start[i], pk.row_start[i + 1])
+        block = np.flatnonzero(carried[grains])
+        if block.size == 0 or block[-1] - block[0] + 1 != block.size:
+            return None
+        rate = kappa ** i
+        for outside, hinge, turn in ((grains[:block[0]], pk.X[grains[block[0]]] - 0.5, -1.0),
+                                     (grains[block[-1] + 1:], pk.X[grains[block[-1]]] + 0.5, 1.0)):
+            y[outside, 1] = rate * np.abs(pk.X[outside] - hinge)
+            y[outside, 2] = -turn * rate / 2
+    return y.ravel()
+
+
+def light_cone_hull(system: ForceSystem) -> Hull | None:
+    """With friction mu < tan 30 degrees and p2 = 0: the frictionless hull, proven without an LP.
+
+    The grains outside the load's downward triangle carry nothing without friction. With
+    friction they carry nothing either while mu < 1/sqrt3 (docs/model.md, "The light cone
+    survives friction below tan 30 degrees"). The proof is a virtual motion y (`_hinged_rows`)
+    under which no contact closes and the loads do no work: w = A^T y >= 0 and y . b = 0, so
+    every state has w . f = 0, and each variable with w > 0 is zero in every state. Those are
+    exactly the variables outside the frictionless support, and the embedded frictionless
+    interior point (t = 0) has every other one > 0. This is checked here, variable by variable,
+    relative to the size of the motion at that variable (kappa^i spans many decades). None
+    where the check fails or does not apply; the LP decides there.
+
+    Why not the LP: below tan 30 degrees the motion must slow by a factor kappa < 1 - 4 mu /
+    (sqrt3 + mu) per layer (0.10 at mu = 0.5), so the LP's dual spans kappa^N, 1e-20 at N = 20,
+    and HiGHS fails on it from N = 12 at mu = 0.45."""
+    mu, ld = system.mu, system.loads
+    if not mu or ld.p2 != 0 or mu >= 1 / SQRT3:
+        return None
+    frictionless = analyse(system.frictionless)
+    carried = system.frictionless.W(frictionless.interior) > 0
+    positive = np.asarray(system.embedding @ frictionless.positive.astype(float)).ravel() > 0
+    kappa_max = 1.0 - 4.0 * mu / (SQRT3 + mu)
+    for kappa in (0.5 * kappa_max, 0.1 * kappa_max):
+        y = _hinged_rows(system, carried, kappa)
+        if y is None:
+            return None
+        if proves_zero(system, y, positive):
+            interior = system.embed(frictionless.interior)
+            return Hull(system, positive, interior, float(interior[positive].min()))
+    return None
+
+
+def proves_zero(system: ForceSystem, y: np.ndarray, positive: np.ndarray) -> bool:
+    """Whether the virtual motion y (a vector on A's rows) proves every variable outside
+    `positive` zero in every state: the loads do no work on it (y . b = 0), and the work
+    w = A^T y of each variable is > 0 outside `positive` and 0 on it (a variable with w < 0
+    would close a contact). Each test is relative to the size of y at that variable."""
+    A = system.A.tocsc()
+    work = A.T @ y
+    size = abs(A).T @ np.abs(y)
+    load_work = abs(float(y @ system.b))
+    return bool(load_work <= 1e-12 * float(np.abs(y) @ np.abs(system.b))
+                and np.all(np.abs(work[positive]) <= 1e-9 * size[positive])
+                and np.all(work[~positive] >= 1e-6 * size[~positive])
+                and np.all(size[~positive] > 0))
+
+
 def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     """Check feasibility, find the forced-zero forces and a relative-interior point: the
-    constructed state where it is one (`constructed_hull`, milliseconds), else two LPs."""
+    constructed state where it is one (`constructed_hull`, milliseconds), the frictionless
+    hull where friction provably adds nothing (`light_cone_hull`), else two LPs."""
     hull = constructed_hull(system)
+    if hull is None:
+        hull = light_cone_hull(system)
     if hull is not None:
         return hull
     return analyse_lp(system, tol)
