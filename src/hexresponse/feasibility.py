@@ -329,8 +329,8 @@ def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
     if res.status == 2:
         raise InfeasibleCase(f"{describe_case(system)} is infeasible: {_infeasibility_reason(system)}")
     if res.status != 0:
-        hint = (" (HiGHS fails on some frictional systems: near mu = 1/sqrt3, and at p2 = 0 from N = 12 with "
-                "mu = 0.5; docs/model.md, friction)") if system.mu else ""
+        hint = (" (HiGHS can fail on frictional systems just above mu = 1/sqrt3, where a certificate "
+                "spans many decades; docs/model.md, friction)") if system.mu else ""
         raise InfeasibleCase(f"{describe_case(system)}: the feasibility linear program failed ({res.message}){hint}")
     positive = res.x[n + 1:] > 0.5
 
