@@ -116,6 +116,19 @@ def test_plan_sweeps_asks_for_the_ess_target():
     assert 0.7 <= plan["required_sweeps"] / (8 * n_used * PLAN_SAFETY) <= 3.0
 
 
+def test_plan_sweeps_plans_for_rhat_to_pass_on_every_grain():
+    """With only a trivial ESS floor the plan still asks for the length at which R-hat passes on
+    every grain with 95% (`statistics.sweeps_for_rhat`): for independent W on the ~20 grains of
+    this packing, a bulk ESS of about 1000-2000 each, with 1024 stored batches, and up to 2x
+    more because the pilots' ESS, var(W) / max(within, between)^2, is noisy and errs low."""
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pilots = _chains(case, [0.0] * 8, B=64, size=20)
+    n_used = 32 * 20
+    plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 32, 10 ** 6, 1024, ess_wanted=1.0)
+    planned_ess = plan["required_sweeps"] / PLAN_SAFETY / n_used * (8 * n_used)
+    assert 700 <= planned_ess <= 4000
+
+
 def test_extension_round_is_empty_for_good_chains_and_sized_for_bad_ones():
     case = Case.build(3, 2.0, 0.0, 1.0)
     good = _chains(case, [0.0] * 4)

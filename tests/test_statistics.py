@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from hexresponse.statistics import converged, ess, split_rhat, summarise
+from hexresponse.statistics import converged, ess, ess_bulk, rhat, rhat_failure, split_rhat, summarise, sweeps_for_rhat
 
 
 def ar1(rho, shape, seed):
@@ -125,3 +125,35 @@ def test_rank_diagnostics_match_arviz_reference_values():
 
 
 REFERENCE = {"rhat": 1.024989479633703, "ess_bulk": 55.43109190216889, "ess_tail": 245.19133205583765}
+
+
+@pytest.mark.parametrize("rho", [0.0, 0.5])
+def test_rhat_failure_model_against_simulated_chains(rho):
+    """P(R-hat > 1.01) per grain from its bulk ESS (what the planning sums over grains):
+    right for independent draws, and never below the simulated rate for AR(1) series."""
+    from scipy.signal import lfilter
+    rng = np.random.default_rng(21)
+    n = 256 if rho == 0 else 512
+    x = lfilter([np.sqrt(1 - rho ** 2)], [1.0, -rho], rng.normal(size=(CHAINS, 20000, n)), axis=-1).transpose(0, 2, 1)
+    simulated = np.mean(rhat(x) > 1.01)
+    modelled = np.mean(rhat_failure(ess_bulk(x), CHAINS, n))
+    assert simulated > 1e-3  # enough failures among 20 000 grains to compare
+    assert modelled >= 0.7 * simulated
+    if rho == 0:
+        assert modelled <= 1.5 * simulated
+
+
+def test_sweeps_for_rhat_plans_for_every_grain_and_grows_with_the_grain_count():
+    """3000 equal grains need a bulk ESS of about 1900 each for R-hat to pass on all of them with
+    95%; 30 slow grains among fast ones need less than that on the slow ones, and one grain
+    alone about 840 (ESS per grain: 1 per sweep here)."""
+    def planned_ess(ess_per_sweep):
+        return sweeps_for_rhat(ess_per_sweep, 1.0, CHAINS, 1024, 0.95) * ess_per_sweep.min()
+
+    equal = planned_ess(np.ones(3000))
+    few_slow = planned_ess(np.r_[np.ones(30), np.full(3000, 10.0)])
+    alone = planned_ess(np.ones(1))
+    assert 1600 < equal < 2300
+    assert alone < few_slow < 0.75 * equal
+    assert 600 < alone < 1000
+    assert sweeps_for_rhat(np.array([np.nan]), 100.0, CHAINS, 1024, 0.95) == 0.0

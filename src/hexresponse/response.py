@@ -20,7 +20,7 @@ from .exact import exact_response
 from .forces import FORCE_BIN_WIDTH, FORCE_BINS, FORCE_CLASSES
 from .io import provenance, response_dataset
 from .samplers import ChainResult, run_chain
-from .statistics import ESS_LIMIT, RHAT_LIMIT, Convergence, converged, summarise
+from .statistics import ESS_LIMIT, RHAT_LIMIT, RHAT_PASS, Convergence, converged, summarise, sweeps_for_rhat
 
 
 class NotConvergedWarning(UserWarning):
@@ -99,9 +99,11 @@ PLAN_SAFETY = 1.25   # pilot error estimates are noisy: plan a quarter more
 
 
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
-                   ess_of_data: np.ndarray) -> float:
+                   ess_of_data: np.ndarray, chains: int, batches: int) -> float:
     """Sweeps per chain at which the merged chains meet the error target and the ESS target
-    on every grain, scaling errors as 1/sqrt(n) and ESS as n from data of n_data sweeps per chain."""
+    on every grain, and every grain's R-hat passes with probability RHAT_PASS once they have
+    mixed (`statistics.sweeps_for_rhat`, for `chains` chains of `batches` batches), scaling
+    errors as 1/sqrt(n) and ESS as n from data of n_data sweeps per chain."""
     need = 0.0
     if target.active:
         W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
@@ -113,6 +115,8 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
         ess = ess[np.isfinite(ess)]
         if ess.size:
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
+    if target.active or ess_wanted:
+        need = max(need, sweeps_for_rhat(ess_of_data[s.informative], n_data, chains, batches, RHAT_PASS))
     return need * PLAN_SAFETY
 
 
@@ -143,7 +147,7 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     batch_size = int(pilots[0].attrs["batch_size"])
     s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
     n_pilot = half[0].shape[0] * batch_size
-    need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess)
+    need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches)
     cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
     sweeps = int(min(max(need, min_sweeps), cap))
     sweeps = -(-sweeps // batches) * batches
@@ -166,7 +170,8 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
     if verdict.ok and met and (not ess_wanted or verdict.ess_bulk_min >= ess_wanted):
         return plan
     # ESS of the production series, in units of its own length; R-hat's noise falls as 1/ESS
-    need = _sweeps_needed(s, done, target, F_ref, shares, ess_wanted or 0.0, s.ess_bulk)
+    need = _sweeps_needed(s, done, target, F_ref, shares, ess_wanted or 0.0, s.ess_bulk, len(chains),
+                          int(chains[0].sizes["batch"]))
     if not verdict.ok and verdict.rhat_max > 1.0:
         # R-hat - 1 scales as 1/n for a mode that mixes within the chains: grow until it is under the limit
         need = max(need, done * (verdict.rhat_max - 1.0) / (RHAT_LIMIT - 1.0))

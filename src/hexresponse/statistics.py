@@ -10,6 +10,17 @@ computes them, applied to every grain's series of batch means:
   chain-averaged autocorrelation (`_ess`), in units of the series' draws (batch means).
 Public functions are thin over the private estimators. The integrated autocorrelation time
 tau in sweeps is emcee's, by batch means: tau = batch_size * var(batch means) / var(W).
+
+How long chains must be for R-hat to pass (`rhat_failure`, `sweeps_for_rhat`): once the
+chains have mixed, R-hat still fluctuates, the more the smaller a grain's ESS. For m split
+chains of n draws, R-hat^2 = (n - 1)/n + B/(n W), and the spread of the m chain means is
+B/n = X var/n_eff with (m - 1) X ~ chi^2(m - 1). For correlated draws the within-chain
+variance W falls short by about var/n_eff, so R-hat^2 ~ 1 - 1/n + X r (1 + r), r = m / ESS.
+Grain by grain that gives P(R-hat > limit); the factor 2 counts the tail R-hat as a second,
+independent test. Against simulated chains (4 chains, 20 000 series each): iid, ESS 1017,
+1.8e-3 simulated and 1.8e-3 modelled; AR(1) rho = 0.5, ESS 692 and 1371, 4.9e-2 and 4.0e-4
+simulated against 9e-2 and 9e-4; rho = 0.9, ESS 113 and 220, 0.98 and 0.80 against 1 and 1.
+The model errs on the side of longer chains.
 """
 from __future__ import annotations
 
@@ -18,10 +29,11 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from scipy.special import ndtri
-from scipy.stats import rankdata
+from scipy.stats import chi2, rankdata
 
 RHAT_LIMIT = 1.01
 ESS_LIMIT = 400.0   # bulk ESS on every fluctuating grain (Vehtari et al.: 100 per chain, 4 chains)
+RHAT_PASS = 0.95    # planned probability that every grain of mixed chains passes RHAT_LIMIT
 
 
 # --- private estimators: draws shaped (chains, draws, k), one column per series ------------
@@ -142,6 +154,43 @@ def split_rhat(draws) -> np.ndarray:
 def ess(draws) -> float:
     """Classic ESS of one scalar series shaped (chains, draws), no splitting or ranks."""
     return float(_ess(_as_columns(draws))[0])
+
+
+def _rhat_failure(ess_bulk: np.ndarray, n_split: int, m: int, limit: float) -> np.ndarray:
+    """P(R-hat > limit) per series of bulk ESS `ess_bulk` (any shape), for m split chains of
+    n_split draws each that have mixed (module docstring)."""
+    r = m / np.maximum(np.asarray(ess_bulk, dtype=float), 1e-300)
+    x = (limit ** 2 - 1.0 + 1.0 / n_split) / (r * (1.0 + r))
+    return np.minimum(1.0, 2.0 * chi2.sf((m - 1) * x, m - 1))
+
+
+def rhat_failure(ess_bulk, chains: int, batches: int, limit: float = RHAT_LIMIT) -> np.ndarray:
+    """P(R-hat > limit) per grain for `chains` mixed chains of `batches` stored batch means,
+    from each grain's bulk ESS."""
+    return _rhat_failure(ess_bulk, batches // 2, 2 * chains, limit)
+
+
+def sweeps_for_rhat(ess_bulk, sweeps: float, chains: int, batches: int, passing: float) -> float:
+    """Sweeps per chain at which every grain's R-hat passes with probability >= `passing`
+    (the union bound: the grains' failure probabilities sum to <= 1 - passing), taking each
+    grain's ESS to grow in proportion to the sweeps from `ess_bulk` at `sweeps`."""
+    ess_bulk = np.asarray(ess_bulk, dtype=float)
+    ess_bulk = ess_bulk[np.isfinite(ess_bulk)]
+    if not ess_bulk.size:
+        return 0.0
+
+    def fails(k):
+        return float(rhat_failure(ess_bulk * k, chains, batches).sum()) > 1.0 - passing
+
+    lo, hi = 1e-6, 1.0
+    while fails(hi):
+        lo, hi = hi, 2.0 * hi
+    if not fails(lo):
+        return lo * sweeps
+    for _ in range(60):
+        mid = np.sqrt(lo * hi)
+        lo, hi = (mid, hi) if fails(mid) else (lo, mid)
+    return hi * sweeps
 
 
 ERROR_BATCHES = 32     # coarse batches per chain for the within-chain error
