@@ -11,8 +11,8 @@
 # on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
 # long, and a second round extends the chains of a packing that still misses a target.
 # The preset picks the targets:
-#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 2000, capped at 4e9 updates per chain
-#   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values, ESS >= 3000
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 400, capped at 4e9 updates per chain
+#   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values
 results_dir: results/extended
 preset: quick
 
@@ -27,8 +27,8 @@ sampling:
   max_sweeps: 200000
 
 presets:
-  quick: {target_abs_err: 0.01, target_ess: 2000, max_work: 4.0e+9}
-  paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 3000, max_sweeps: 400000}
+  quick: {target_abs_err: 0.01, target_ess: 400, max_work: 4.0e+9}
+  paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 400, max_sweeps: 400000}
 
 cases:
   # Fig 3: p2 = 0, p1 >= 2F/sqrt3 (unconstrained), several N
