@@ -230,7 +230,7 @@ def constructed_hull(system: ForceSystem) -> Hull | None:
     return Hull(system, positive, f, float(f[positive].min()))
 
 
-def _hinged_rows(system: ForceSystem, carried: np.ndarray, kappa: float) -> np.ndarray:
+def _hinged_rows(system: ForceSystem, carried: np.ndarray, kappa: float) -> np.ndarray | None:
     """(3 n_grains,) the virtual motion of `light_cone_hull` as a vector on A's rows: the
     grains that carry nothing, row by row, turn rigidly about the horizontal contact where
     their row meets the carried block, lifting their far ends; layer i turns at rate kappa^i.
