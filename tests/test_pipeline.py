@@ -125,8 +125,8 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
     runs = runs_from_config(extended, feasibility=False)
     groups = figure_groups(runs, extended["figures"])
     by_name = {r.name: r for r in runs}
-    assert len(groups["fig9"]) == 9  # p2 = 0 skips mu = 0.5 (its hull LP defeats HiGHS)
-    assert sorted(by_name[n].case.mu for n in groups["fig9"]) == [0, 0, 0.1, 0.1, 0.3, 0.3, 0.5, 1, 1]
+    assert len(groups["fig9"]) == 10  # mu in {0, 0.1, 0.3, 0.5, 1} in both regimes
+    assert sorted(by_name[n].case.mu for n in groups["fig9"]) == [0, 0, 0.1, 0.1, 0.3, 0.3, 0.5, 0.5, 1, 1]
     assert all(not by_name[n].case.mu for g in ("fig3", "fig4a", "fig4b", "fig6", "fig8") for n in groups[g])
     assert all(by_name[n].sampler == "hitandrun" for n in groups["fig9"] if by_name[n].case.mu)
     assert "fig9_friction" in [e.name for e in wanted(extended)]
@@ -180,7 +180,7 @@ def test_presets_set_the_targets_and_baselines_budget_for_the_smallest_F():
     c["preset"] = "paper"
     runs = runs_from_config(c, feasibility=False)
     assert {r.target_abs_err for r in runs} == {0.005} and {r.max_sweeps for r in runs} == {400000}
-    assert {r.target_ess for r in runs} == {3000}
+    assert {r.target_ess for r in runs} == {400}
     p2_zero = [r for r in runs if r.case.p2 == 0][0].params()
     assert p2_zero["target_rel_err"] == 0.03 and p2_zero["shares"] == 1
     pressure = [r for r in runs if r.case.p2 > 0][0].params()
