@@ -264,9 +264,9 @@ def light_cone_hull(system: ForceSystem) -> Hull | None:
     relative to the size of the motion at that variable (kappa^i spans many decades). None
     where the check fails or does not apply; the LP decides there.
 
-    Why not the LP: below tan 30 degrees the motion must slow by a factor kappa < 1 - 4 mu /
-    (sqrt3 + mu) per layer (0.10 at mu = 0.5), so the LP's dual spans kappa^N, 1e-20 at N = 20,
-    and HiGHS fails on it from N = 12 at mu = 0.45."""
+    Why not the LP: HiGHS fails on it from N = 12 at mu = 0.45. The motion must slow by a
+    factor kappa < 1 - 4 mu / (sqrt3 + mu) per layer (0.10 at mu = 0.5), so it spans kappa^N,
+    1e-20 at N = 20, and the failures' onsets fit an LP dual that must do the same."""
     mu, ld = system.mu, system.loads
     if not mu or ld.p2 != 0 or mu >= 1 / SQRT3:
         return None
