@@ -101,8 +101,9 @@ PLAN_SAFETY = 1.25   # pilot error estimates are noisy: plan a quarter more
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
                    ess_of_data: np.ndarray, chains: int, batches: int) -> float:
     """Sweeps per chain at which the merged chains meet the error target and the ESS target
-    on every grain, and every grain's R-hat passes with probability RHAT_PASS once they have
-    mixed (`statistics.sweeps_for_rhat`, for `chains` chains of `batches` batches), scaling
+    on every grain, and, with an ESS target, every grain's R-hat passes with probability
+    RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for `chains` chains of
+    `batches` batches), scaling
     errors as 1/sqrt(n) and ESS as n from data of n_data sweeps per chain."""
     need = 0.0
     if target.active:
@@ -115,7 +116,7 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
         ess = ess[np.isfinite(ess)]
         if ess.size:
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
-    if target.active or ess_wanted:
+    if ess_wanted:  # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
         need = max(need, sweeps_for_rhat(ess_of_data[s.informative], n_data, chains, batches, RHAT_PASS))
     return need * PLAN_SAFETY
 
