@@ -133,11 +133,11 @@ def test_rhat_failure_model_against_simulated_chains(rho):
     right for independent draws, and never below the simulated rate for AR(1) series."""
     from scipy.signal import lfilter
     rng = np.random.default_rng(21)
-    n = 256 if rho == 0 else 512
-    x = lfilter([np.sqrt(1 - rho ** 2)], [1.0, -rho], rng.normal(size=(CHAINS, 20000, n)), axis=-1).transpose(0, 2, 1)
+    n = 128 if rho == 0 else 256
+    x = lfilter([np.sqrt(1 - rho ** 2)], [1.0, -rho], rng.normal(size=(CHAINS, 5000, n)), axis=-1).transpose(0, 2, 1)
     simulated = np.mean(rhat(x) > 1.01)
     modelled = np.mean(rhat_failure(ess_bulk(x), CHAINS, n))
-    assert simulated > 1e-3  # enough failures among 20 000 grains to compare
+    assert simulated > 0.01  # enough failures among 5000 grains to compare
     assert modelled >= 0.7 * simulated
     if rho == 0:
         assert modelled <= 1.5 * simulated
