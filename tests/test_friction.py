@@ -12,6 +12,7 @@ from hexresponse.feasibility import (
     constructed_hull,
     constructed_state,
     light_cone_hull,
+    light_cone_support,
     proves_zero,
 )
 from hexresponse.forces import ForceSystem, FrictionalForceSystem
@@ -192,18 +193,16 @@ def test_the_light_cone_proof_can_fail():
     """The check is not vacuous: a motion that slows too little per layer closes a diagonal
     (mu = 0.5 needs kappa < 0.104), and at mu = 0.6 > tan 30 degrees, where load does leave
     the triangle (N = 1, P = 5), no rate proves it stays."""
-    def motion(system, kappa):
-        frictionless = analyse(system.frictionless)
-        carried = system.frictionless.W(frictionless.interior) > 0
-        positive = np.asarray(system.embedding @ frictionless.positive.astype(float)).ravel() > 0
-        return _hinged_rows(system, carried, kappa), positive
+    def proves(system, kappa):
+        _, carried, positive = light_cone_support(system)
+        return proves_zero(system, [_hinged_rows(system, carried, kappa)], positive)
 
     system = Case.build(4, 2.0, 0.0, 1.0, P=9, mu=0.5).system
-    assert proves_zero(system, *motion(system, 0.05))
-    assert not proves_zero(system, *motion(system, 0.2))
+    assert proves(system, 0.05)
+    assert not proves(system, 0.2)
     leaking = Case.build(1, 2.0, 0.0, 1.0, P=5, mu=0.6).system
     assert light_cone_hull(leaking) is None
-    assert not any(proves_zero(leaking, *motion(leaking, kappa)) for kappa in (1e-6, 1e-3, 0.1, 0.5))
+    assert not any(proves(leaking, kappa) for kappa in (1e-6, 1e-3, 0.1, 0.5))
 
 
 def test_mu_half_at_p2_zero_has_the_frictionless_hull_where_the_lp_fails():

@@ -270,33 +270,42 @@ def light_cone_hull(system: ForceSystem) -> Hull | None:
     mu, ld = system.mu, system.loads
     if not mu or ld.p2 != 0 or mu >= 1 / SQRT3:
         return None
+    frictionless, carried, positive = light_cone_support(system)
+    kappa_max = 1.0 - 4.0 * mu / (SQRT3 + mu)
+    motions = [_hinged_rows(system, carried, kappa) for kappa in (0.5 * kappa_max, 0.1 * kappa_max)]
+    if motions[0] is None or not proves_zero(system, motions, positive):
+        return None
+    interior = system.embed(frictionless.interior)
+    return Hull(system, positive, interior, float(interior[positive].min()))
+
+
+def light_cone_support(system: ForceSystem) -> tuple[Hull, np.ndarray, np.ndarray]:
+    """What friction would keep from the frictionless packing: its hull, the grains it
+    carries (n_grains,) bool, and its support embedded in the frictional variables
+    (n_vars,) bool, both cone edges of every contact that can carry force."""
     frictionless = analyse(system.frictionless)
     carried = system.frictionless.W(frictionless.interior) > 0
     positive = np.asarray(system.embedding @ frictionless.positive.astype(float)).ravel() > 0
-    kappa_max = 1.0 - 4.0 * mu / (SQRT3 + mu)
-    for kappa in (0.5 * kappa_max, 0.1 * kappa_max):
-        y = _hinged_rows(system, carried, kappa)
-        if y is None:
-            return None
-        if proves_zero(system, y, positive):
-            interior = system.embed(frictionless.interior)
-            return Hull(system, positive, interior, float(interior[positive].min()))
-    return None
+    return frictionless, carried, positive
 
 
-def proves_zero(system: ForceSystem, y: np.ndarray, positive: np.ndarray) -> bool:
-    """Whether the virtual motion y (a vector on A's rows) proves every variable outside
+def proves_zero(system: ForceSystem, motions: list[np.ndarray], positive: np.ndarray) -> bool:
+    """Whether one of the virtual motions (vectors y on A's rows) proves every variable outside
     `positive` zero in every state: the loads do no work on it (y . b = 0), and the work
     w = A^T y of each variable is > 0 outside `positive` and 0 on it (a variable with w < 0
     would close a contact). Each test is relative to the size of y at that variable."""
     A = system.A.tocsc()
-    work = A.T @ y
-    size = abs(A).T @ np.abs(y)
-    load_work = abs(float(y @ system.b))
-    return bool(load_work <= 1e-12 * float(np.abs(y) @ np.abs(system.b))
+    A_abs = abs(A)
+    for y in motions:
+        work = A.T @ y
+        size = A_abs.T @ np.abs(y)
+        load_work = abs(float(y @ system.b))
+        if (load_work <= 1e-12 * float(np.abs(y) @ np.abs(system.b))
                 and np.all(np.abs(work[positive]) <= 1e-9 * size[positive])
                 and np.all(work[~positive] >= 1e-6 * size[~positive])
-                and np.all(size[~positive] > 0))
+                and np.all(size[~positive] > 0)):
+            return True
+    return False
 
 
 def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
