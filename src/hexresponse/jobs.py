@@ -107,8 +107,9 @@ def plan_job(run: Run, pilots: list[str], out: str) -> None:
     if run.targeted:
         plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
                            run.sweeps, int(run.max_sweeps), run.batches, run.target_ess, run.max_work)
-        log.info("%s: error target %s (relative %s), ESS %s and R-hat (95%%) need %.0f sweeps per chain; running %d%s",
-                 run.case.describe(), run.target_abs_err, run.target_rel_err, run.target_ess,
+        convergence = f", ESS {run.target_ess} and R-hat (95%)" if run.target_ess else ""
+        log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
+                 run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
                  plan["required_sweeps"], plan["sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
     else:
         plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}

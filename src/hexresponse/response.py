@@ -103,8 +103,8 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
     """Sweeps per chain at which the merged chains meet the error target and the ESS target
     on every grain, and, with an ESS target, every grain's R-hat passes with probability
     RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for `chains` chains of
-    `batches` batches), scaling
-    errors as 1/sqrt(n) and ESS as n from data of n_data sweeps per chain."""
+    `batches` batches). Errors scale as 1/sqrt(n) and ESS as n, from data of n_data sweeps
+    per chain."""
     need = 0.0
     if target.active:
         W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
@@ -116,7 +116,7 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
         ess = ess[np.isfinite(ess)]
         if ess.size:
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
-    if ess_wanted:  # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
+        # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
         need = max(need, sweeps_for_rhat(ess_of_data[s.informative], n_data, chains, batches, RHAT_PASS))
     return need * PLAN_SAFETY
 
