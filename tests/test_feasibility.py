@@ -110,12 +110,14 @@ def test_grid_sized_cases_need_no_lp(N, p1, p2, F, wall):
 
 
 def test_an_lp_verdict_is_cached(tmp_path, monkeypatch):
+    import scipy.optimize
+
     from hexresponse import feasibility
     case = Case.build(2, 0.1, 0.0, 10.0, P=3)  # infeasible, and no closed form says so
     assert feasibility.decide(case.system) is None
     calls = []
-    real = feasibility.linprog
-    monkeypatch.setattr(feasibility, "linprog", lambda *a, **k: calls.append(1) or real(*a, **k))
+    real = scipy.optimize.linprog  # feasibility imports it from there when an LP runs
+    monkeypatch.setattr(scipy.optimize, "linprog", lambda *a, **k: calls.append(1) or real(*a, **k))
     for _ in range(2):
         with pytest.raises(InfeasibleCase, match="too large"):
             feasibility.check_feasible(case.system, tmp_path)

@@ -124,6 +124,16 @@ def test_rank_diagnostics_match_arviz_reference_values():
     assert ess_tail(x)[0] == pytest.approx(REFERENCE["ess_tail"], rel=1e-10)
 
 
+def test_ranks_share_ties_as_scipy_does():
+    """The rank normalisation's ranks are scipy's average ranks, ties included."""
+    from scipy.stats import rankdata
+
+    from hexresponse.statistics import _average_ranks
+    rng = np.random.default_rng(3)
+    for x in (rng.normal(size=(500, 20)), rng.integers(0, 4, size=(300, 6)).astype(float), np.zeros((8, 2))):
+        assert np.array_equal(_average_ranks(x), rankdata(x, axis=0, method="average"))
+
+
 REFERENCE = {"rhat": 1.024989479633703, "ess_bulk": 55.43109190216889, "ess_tail": 245.19133205583765}
 
 

@@ -24,7 +24,6 @@ from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
-from scipy.optimize import linprog
 
 from .forces import ForceSystem
 from .geometry import SQRT3
@@ -63,6 +62,8 @@ def _scale(system: ForceSystem) -> float:
 
 
 def _lp(c, A_eq, b_eq, bounds, A_ub=None, b_ub=None, options=None):
+    # imported here: most packings' hulls are constructed, and scipy.optimize adds 0.5 s to every job
+    from scipy.optimize import linprog
     res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs", options=options)
     if res.status == 4:  # numerical trouble, seen in HiGHS's presolve on frictional systems: solve it unreduced
         res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=bounds, method="highs",

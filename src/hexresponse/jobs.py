@@ -20,20 +20,7 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .analysis import (
-    collapse,
-    collapse_grains,
-    collapse_table,
-    force_distribution,
-    force_distribution_table,
-    friction,
-    friction_table,
-    penetration,
-    penetration_table,
-)
 from .case import Case
-from .claims import __doc__ as CLAIMS_DOC
-from .claims import findings, findings_markdown
 from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
@@ -42,6 +29,8 @@ from .response import PrecisionTarget, join_extension, merge_chains, plan_extens
 from .samplers import load_setup, prepare, run_chain, save_setup
 
 log = logging.getLogger(__name__)
+# The grid's jobs import `analysis`, `claims` and `figures` where they run: every chain job loads
+# this module, and those (with scipy.optimize and matplotlib) would add seconds to each of them.
 
 
 @contextmanager
@@ -77,6 +66,7 @@ def precision_target(run: Run) -> PrecisionTarget:
         return PrecisionTarget()
     relative = None
     if run.target_rel_err is not None:
+        from .analysis import collapse_grains
         interior, edge = run.collapse_depths
         relative = collapse_grains(run.case.packing, interior, edge)
     return PrecisionTarget(run.target_abs_err, run.target_rel_err, relative)
@@ -187,6 +177,7 @@ def state_job(spec: ChainSpec, sweeps: int, out: str) -> None:
 
 def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: str, out_csv: str) -> None:
     """The scaling-collapse fits of the p2 = 0 cases."""
+    from .analysis import collapse, collapse_table
     datasets = [xr.load_dataset(p) for p in responses]
     result = collapse(datasets, interior_depths, edge_depths)
     result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
@@ -202,18 +193,21 @@ def _write_analysis(result: dict, rows: list[dict], out_json: str, out_csv: str)
 
 def penetration_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Decay fits and widths of the lattice-direction peaks of the pressure cases."""
+    from .analysis import penetration, penetration_table
     result = penetration([xr.load_dataset(p) for p in responses])
     _write_analysis(result, penetration_table(result), out_json, out_csv)
 
 
 def friction_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Edge, contrast and peak width at z = 1/2 of the friction cases, against mu."""
+    from .analysis import friction, friction_table
     result = friction([xr.load_dataset(p) for p in responses])
     _write_analysis(result, friction_table(result), out_json, out_csv)
 
 
 def force_distribution_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Tail fits of the contact-force distribution P(f) per case and contact class."""
+    from .analysis import force_distribution, force_distribution_table
     result = force_distribution([xr.load_dataset(p) for p in responses])
     _write_analysis(result, force_distribution_table(result), out_json, out_csv)
 
@@ -222,6 +216,9 @@ def findings_job(fig3: list[str], fig4: list[str], fig6: list[str], width: list[
                  penetration_json: str, force_json: str, profile_F_over_p: float, results_dir: str, out_md: str,
                  out_json: str) -> None:
     """The findings page: every claim of the paper with its number and verdict."""
+    from .claims import __doc__ as CLAIMS_DOC
+    from .claims import findings, findings_markdown
+
     def load(paths):
         return [xr.load_dataset(p) for p in paths]
 

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 
 import numba
 import numpy as np
-from scipy.special import ndtri
-from scipy.stats import chi2, rankdata
+
+# scipy.special, not scipy.stats: every job imports this module, and scipy.stats costs 1 s
+from scipy.special import chdtrc, ndtri
 
 RHAT_LIMIT = 1.01
 ESS_LIMIT = 400.0   # bulk ESS on every fluctuating grain (Vehtari et al.: 100 per chain, 4 chains)
@@ -47,8 +48,26 @@ def _z_scale(x: np.ndarray) -> np.ndarray:
     """Normal scores of the ranks over all chains and draws, per column (ties share a rank)."""
     chains, draws = x.shape[:2]
     flat = x.reshape(chains * draws, -1)
-    ranks = rankdata(flat, axis=0, method="average")
+    ranks = _average_ranks(flat)
     return ndtri((ranks - 0.375) / (flat.shape[0] + 0.25)).reshape(x.shape)
+
+
+def _average_ranks(x: np.ndarray) -> np.ndarray:
+    """Ranks 1..n of each column of x (n, k), ties sharing their mean rank (scipy's
+    rankdata(x, axis=0, method="average"))."""
+    n = x.shape[0]
+    order = np.argsort(x, axis=0, kind="stable")
+    ordered = np.take_along_axis(x, order, axis=0)
+    position = np.broadcast_to(np.arange(n)[:, None], x.shape)
+    starts = np.ones(x.shape, dtype=bool)
+    starts[1:] = ordered[1:] != ordered[:-1]
+    ends = np.ones(x.shape, dtype=bool)
+    ends[:-1] = starts[1:]
+    first = np.maximum.accumulate(np.where(starts, position, 0), axis=0)
+    last = np.minimum.accumulate(np.where(ends, position, n - 1)[::-1], axis=0)[::-1]
+    ranks = np.empty(x.shape)
+    np.put_along_axis(ranks, order, (first + last) / 2.0 + 1.0, axis=0)
+    return ranks
 
 
 def _rhat_classic(x: np.ndarray) -> np.ndarray:
@@ -161,7 +180,7 @@ def _rhat_failure(ess_bulk: np.ndarray, n_split: int, m: int, limit: float) -> n
     n_split draws each that have mixed (module docstring)."""
     r = m / np.maximum(np.asarray(ess_bulk, dtype=float), 1e-300)
     x = (limit ** 2 - 1.0 + 1.0 / n_split) / (r * (1.0 + r))
-    return np.minimum(1.0, 2.0 * chi2.sf((m - 1) * x, m - 1))
+    return np.minimum(1.0, 2.0 * chdtrc(m - 1, (m - 1) * x))
 
 
 def rhat_failure(ess_bulk, chains: int, batches: int, limit: float = RHAT_LIMIT) -> np.ndarray:
