@@ -31,7 +31,7 @@ lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
 pytest: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n 2
 
 ci-grid: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/ci.yaml --quiet rules
