@@ -29,6 +29,7 @@ from .response import PrecisionTarget, join_extension, merge_chains, plan_extens
 from .samplers import load_setup, prepare, run_chain, save_setup
 
 log = logging.getLogger(__name__)
+CAPPED = " (CAPPED by max_sweeps or max_work)"
 # The grid's jobs import `analysis`, `claims` and `figures` where they run: every chain job loads
 # this module, and those (with scipy.optimize and matplotlib) would add seconds to each of them.
 
@@ -100,7 +101,7 @@ def plan_job(run: Run, pilots: list[str], out: str) -> None:
         convergence = f", ESS {run.target_ess} and R-hat (95%)" if run.target_ess else ""
         log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
                  run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
-                 plan["required_sweeps"], plan["sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
+                 plan["required_sweeps"], plan["sweeps"], CAPPED if plan["cap_hit"] else "")
     else:
         plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
     write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
@@ -126,7 +127,7 @@ def extension_plan_job(run: Run, chains: list[str], out: str) -> None:
                               float(run.F_ref), run.shares, int(run.max_sweeps), run.target_ess, run.max_work)
         log.info("%s: production chains rhat_max %.4f, bulk ESS %.0f, target met %s: extending each by %d sweeps%s",
                  run.case.describe(), plan["rhat_max"], plan["ess_bulk_min"], plan["target_met"],
-                 plan["extra_sweeps"], " (CAPPED by max_sweeps)" if plan["cap_hit"] else "")
+                 plan["extra_sweeps"], CAPPED if plan["cap_hit"] else "")
     else:
         plan = {"extra_sweeps": 0, "cap_hit": False}
     write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
