@@ -28,10 +28,11 @@ from .io import git_commit, provenance, write_atomic, write_text_atomic
 from .response import PrecisionTarget, join_extension, merge_chains, plan_extension, plan_sweeps, sample_chain
 from .samplers import load_setup, prepare, run_chain, save_setup
 
-log = logging.getLogger(__name__)
-CAPPED = " (CAPPED by max_sweeps or max_work)"
 # The grid's jobs import `analysis`, `claims` and `figures` where they run: every chain job loads
 # this module, and those (with scipy.optimize and matplotlib) would add seconds to each of them.
+
+log = logging.getLogger(__name__)
+CAPPED = " (CAPPED by max_sweeps or max_work)"  # a plan's log, where a cap cut the sweeps
 
 
 @contextmanager
