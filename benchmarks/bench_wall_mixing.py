@@ -1,15 +1,18 @@
-"""Worst-grain mixing of hit-and-run against how often a sweep moves each kind of direction.
+"""Worst-grain mixing of hit-and-run against how often a sweep moves each kind of direction,
+and against the billiard flow.
 
-Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py [N] [sweeps] [F] [variant,variant,...]
-(N = 30, every variant: about 8 minutes). Case: p1 = p2 = 1, F = 10 (or F), rigid wall: the wall's
-slow mode, and at large F/p the apex's. 4 chains burn in for 4000 sweeps from
-dispersed starts (once, shared); then each rate variant continues them for `sweeps` (default
-16 384) in 1024 batches, one variant after the other in this run, on the same seeds. Prints the
-largest rank-normalised R-hat and the smallest bulk ESS over every grain, where they sit, the CPU
-per sweep and the figure of merit: the worst grain's bulk ESS per CPU second.
+Run by hand:  .venv/bin/python benchmarks/bench_wall_mixing.py [N] [sweeps] [F] [variant,...]
+              [--p1 P1] [--p2 P2] [--wall rigid|piston]
+(N = 30, the flow variants: about 10 minutes). Case: p1 = p2 = 1, F = 10 (or F), rigid wall: the
+wall's slow mode, and at large F/p the apex's. 4 chains burn in for 4000 sweeps from dispersed
+starts (once, shared); then each variant continues them for `sweeps` (default 16 384) in 1024
+batches, one variant after the other in this run, on the same seeds. Prints the largest
+rank-normalised R-hat and the smallest bulk ESS over every grain, where they sit, the CPU per
+sweep and the figure of merit: the worst grain's bulk ESS per CPU second.
 """
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import sys
 from concurrent.futures import ProcessPoolExecutor
@@ -19,13 +22,21 @@ import numpy as np
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import ONCE_EACH_RATES, WALL_RATES
+from hexresponse.samplers.directions import FLOW_RATES, NO_FLOW, ONCE_EACH_RATES, WALL_FLOW, WALL_RATES
 from hexresponse.samplers.setups import Setup
 from hexresponse.statistics import converged, summarise
 
-N = int(sys.argv[1]) if len(sys.argv) > 1 else 30
-SWEEPS = int(sys.argv[2]) if len(sys.argv) > 2 else 16384
-CASE = Case.build(N, 1.0, 1.0, float(sys.argv[3]) if len(sys.argv) > 3 else 10.0)
+parser = argparse.ArgumentParser()
+parser.add_argument("N", type=int, nargs="?", default=30)
+parser.add_argument("sweeps", type=int, nargs="?", default=16384)
+parser.add_argument("F", type=float, nargs="?", default=10.0)
+parser.add_argument("variants", nargs="?", help="a subset, by position in VARIANTS: 0,3,5")
+parser.add_argument("--p1", type=float, default=1.0)
+parser.add_argument("--p2", type=float, default=1.0)
+parser.add_argument("--wall", default="rigid")
+ARGS = parser.parse_args()
+N, SWEEPS = ARGS.N, ARGS.sweeps
+CASE = Case.build(N, ARGS.p1, ARGS.p2, ARGS.F, right_wall=ARGS.wall)
 BURN_IN, SEED, CHAINS = 4000, 2026, 4
 
 
@@ -34,15 +45,22 @@ def _rates(v: float, strips: float) -> tuple[float, ...]:
     return ONCE_EACH_RATES[:2] + (v, strips) + ONCE_EACH_RATES[4:]
 
 
-VARIANTS = {"every direction once (before)": ONCE_EACH_RATES,
-            "V modes 1/4": _rates(0.25, 1.0),
-            "strips 8x": _rates(1.0, 8.0),
-            "V 1/4, strips 4x": _rates(0.25, 4.0),
-            "V 1/4, strips 8x": _rates(0.25, 8.0),
-            "V 1/2, strips 8x (WALL_RATES)": WALL_RATES,
-            "V 1, strips 8x": _rates(1.0, 8.0)}
-if len(sys.argv) > 4:  # a subset, by position in VARIANTS
-    VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in sys.argv[4].split(",")}
+# name: (chord rates by group, billiard flow (time per sweep, persistence))
+VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
+            "V modes 1/4": (_rates(0.25, 1.0), NO_FLOW),
+            "strips 8x": (_rates(1.0, 8.0), NO_FLOW),
+            "V 1/4, strips 4x": (_rates(0.25, 4.0), NO_FLOW),
+            "V 1/4, strips 8x": (_rates(0.25, 8.0), NO_FLOW),
+            "V 1/2, strips 8x (WALL_RATES)": (WALL_RATES, NO_FLOW),
+            "V 1, strips 8x": (_rates(1.0, 8.0), NO_FLOW),
+            "WALL_RATES + flow 0.1": (WALL_RATES, WALL_FLOW),
+            "local chords + flow 0.1 (default)": (FLOW_RATES, WALL_FLOW),
+            "local chords + flow 0.03": (FLOW_RATES, (0.03, WALL_FLOW[1])),
+            "local chords + flow 0.3": (FLOW_RATES, (0.3, WALL_FLOW[1])),
+            "local chords + flow 0.1, persistence 0": (FLOW_RATES, (0.1, 0.0)),
+            "local chords + flow 0.1, persistence 0.9": (FLOW_RATES, (0.1, 0.9))}
+if ARGS.variants:
+    VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
 
 
@@ -52,8 +70,8 @@ def _pilot(chain):
 
 
 def _production(args):
-    chain, start, rates = args
-    setup = Setup(SETUP.hull, dataclasses.replace(SETUP.directions, rates=rates))
+    chain, start, (rates, flow) = args
+    setup = Setup(SETUP.hull, dataclasses.replace(SETUP.directions, rates=rates, flow=flow))
     return run_chain(CASE, "hitandrun", SWEEPS, 0, 1024, SEED, chain, setup=setup, start=start, stage=1)
 
 
@@ -64,12 +82,12 @@ def main() -> int:
     with ProcessPoolExecutor(2) as pool:
         starts = list(pool.map(_pilot, range(CHAINS)))
     print(f"{CASE.describe()}: {BURN_IN} burn-in + {SWEEPS} sweeps x {CHAINS} chains per variant")
-    print(f"{'rates':<32} {'rhat_max':>8} {'worst':>9} {'ESS min':>8} {'worst':>9} {'us/sweep':>9} {'FOM':>6} "
+    print(f"{'variant':<40} {'rhat_max':>8} {'worst':>9} {'ESS min':>8} {'worst':>9} {'us/sweep':>9} {'FOM':>6} "
           f"{'x before':>8}")
     first = None
-    for name, rates in VARIANTS.items():
+    for name, variant in VARIANTS.items():
         with ProcessPoolExecutor(2) as pool:
-            results = list(pool.map(_production, [(c, starts[c], rates) for c in range(CHAINS)]))
+            results = list(pool.map(_production, [(c, starts[c], variant) for c in range(CHAINS)]))
         s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                       results[0].batch_size)
         v = converged(s)
@@ -79,7 +97,7 @@ def main() -> int:
 
         def ij(g):
             return f"({int(pk.layer_of[g])}, {int(pk.column_of[g])})"
-        print(f"{name:<32} {v.rhat_max:8.4f} {ij(v.rhat_worst):>9} {v.ess_bulk_min:8.1f} {ij(v.ess_worst):>9} "
+        print(f"{name:<40} {v.rhat_max:8.4f} {ij(v.rhat_worst):>9} {v.ess_bulk_min:8.1f} {ij(v.ess_worst):>9} "
               f"{1e6 * cpu / (CHAINS * SWEEPS):9.0f} {fom:6.2f} {fom / first:8.2f}", flush=True)
     return 0
 

@@ -7,7 +7,7 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "hexresponse"
 LAYERS = ["geometry", "forces", "case", "qcoords", "feasibility", "cost", "exact", "statistics", "layout", "io",
           "samplers", "response", "analysis", "claims", "figures", "figure_registry", "grid", "jobs", "checks", "cli"]
-SAMPLER_LAYERS = ["base", "directions", "metropolis", "hitandrun", "setups", "chains"]
+SAMPLER_LAYERS = ["base", "directions", "billiard", "metropolis", "hitandrun", "setups", "chains"]
 
 
 def imports_of(path: Path, level: int = 1) -> set[str]:

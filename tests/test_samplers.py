@@ -224,17 +224,29 @@ def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
         assert engine.max_drift == 0.0
 
 
-def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_path):
+def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_once_each(tmp_path):
     from hexresponse.samplers import load_setup, prepare, save_setup
-    from hexresponse.samplers.directions import FRICTION_PRESSURE_RATES, FRICTION_RATES, ONCE_EACH_RATES, WALL_RATES
+    from hexresponse.samplers.directions import (
+        FLOW_RATES,
+        FRICTION_PRESSURE_RATES,
+        FRICTION_RATES,
+        NO_FLOW,
+        ONCE_EACH_RATES,
+        WALL_FLOW,
+        WALL_RATES,
+    )
     case = Case.build(6, 1.0, 1.0, 3.0)
     setup = prepare(case, "hitandrun")
     d = setup.directions
-    assert d.rates == WALL_RATES and d.n_v > 0 and d.n_strip > 0
+    # frictionless: the flow moves along V and strip modes, the chords along the local ones
+    assert d.rates == FLOW_RATES and d.flow == WALL_FLOW and d.n_v > 0 and d.n_strip > 0
+    assert d.frame_rows == d.n_wheels + d.n_patch + d.n_v + d.n_strip
     start, moves = d.groups()
     assert list(np.diff(start)) == d.sizes
-    assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, WALL_RATES)]
-    assert moves[3] == 8 * d.n_strip and moves[2] == -(-d.n_v // 2)
+    assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, FLOW_RATES)]
+    assert moves[2] == moves[3] == 0 and moves[0] == d.n_wheels
+    chords = prepare(case, "hitandrun", {"rates": WALL_RATES, "flow": NO_FLOW}).directions
+    assert chords.groups()[1][3] == 8 * d.n_strip and chords.groups()[1][2] == -(-d.n_v // 2)
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
     # friction: the reaction exchanges and their wall rate at p2 = 0 only; strips 4x under pressure
     pressure = prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions
@@ -243,9 +255,71 @@ def test_a_sweep_moves_each_group_at_its_rate_and_old_setups_keep_once_each(tmp_
     assert pressure.rates == FRICTION_PRESSURE_RATES and no_top.rates == FRICTION_RATES
     assert pressure.n_strip > 0 and pressure.groups()[1][3] == 4 * pressure.n_strip
     assert no_top.n_strip > prepare(no_top_case, "hitandrun", {"with_exchange_modes": False}).directions.n_strip
-    # a setup written before rates were stored moved every direction once per sweep
+    assert pressure.flow == no_top.flow == NO_FLOW
+    # a setup written before rates (or the flow) were stored moved every direction once per sweep
     save_setup(setup, tmp_path / "setup.npz")
     with np.load(tmp_path / "setup.npz") as z:
-        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "rates"})
-    assert load_setup(case, tmp_path / "setup.npz").directions.rates == WALL_RATES
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k not in ("rates", "flow")})
+    assert load_setup(case, tmp_path / "setup.npz").directions.rates == FLOW_RATES
+    assert load_setup(case, tmp_path / "setup.npz").directions.flow == WALL_FLOW
     assert load_setup(case, tmp_path / "old.npz").directions.rates == ONCE_EACH_RATES
+    assert load_setup(case, tmp_path / "old.npz").directions.flow == NO_FLOW
+
+
+def _frame_and_state(case):
+    from hexresponse.samplers import prepare
+    from hexresponse.samplers.billiard import frame
+    setup = prepare(case, "hitandrun")
+    d = setup.directions
+    pos = np.flatnonzero(setup.hull.positive)
+    fr = frame(d.indptr, d.indices, d.values, d.frame_rows, len(pos))
+    D = np.zeros((d.frame_rows, len(pos)))
+    for i in range(d.frame_rows):
+        D[i, d.indices[d.indptr[i]:d.indptr[i + 1]]] = d.values[d.indptr[i]:d.indptr[i + 1]]
+    return setup, pos, fr, D
+
+
+def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velocity_is_reversed():
+    from hexresponse.samplers.billiard import _flow
+    case = Case.build(6, 1.0, 1.0, 3.0)
+    setup, pos, fr, D = _frame_and_state(case)
+    A = case.system.A[:, pos]
+    f = setup.hull.interior[pos].copy()
+    start = f.copy()
+    u = np.random.default_rng(3).standard_normal(D.shape[0])
+    w = D.T @ u
+    speed = np.linalg.norm(u)
+    reflections = _flow(f, fr, u, w, 1.0)
+    assert reflections > 50
+    assert f.min() >= -1e-12 and np.abs(A @ f - case.system.b).max() < 1e-9
+    # reflections are orthogonal in c (|u| kept) and w stays D^T u
+    assert np.isclose(np.linalg.norm(u), speed, rtol=1e-10)
+    assert np.allclose(w, D.T @ u, atol=1e-9)
+    assert np.abs(f - start).max() > 0.1
+    # the flow is time-reversible: with -u it retraces its path back to the start
+    u *= -1
+    w *= -1
+    assert _flow(f, fr, u, w, 1.0) == reflections
+    assert np.allclose(f, start, atol=1e-8)
+
+
+@pytest.mark.parametrize("wall,N,P,p1,p2,F", [("rigid", 2, 5, 1.0, 1.0, 3.0), ("piston", 3, 5, 1.0, 1.0, 1.0),
+                                              ("rigid", 3, 7, 1.0, 0.0, 3.0), ("piston", 3, 7, 2.0, 0.0, 1.0)])
+def test_the_billiard_flow_alone_samples_the_exact_centroid(wall, N, P, p1, p2, F):
+    """With every chord rate 0 only the flow moves the forces: it must keep the uniform measure
+    by itself (|z| <= 4 against the exact centroid), with and without pressure, both walls."""
+    import dataclasses
+
+    from hexresponse.samplers import prepare
+    from hexresponse.samplers.setups import Setup
+    case = Case.build(N, p1, p2, F, P=P, right_wall=wall)
+    setup = prepare(case, "hitandrun")
+    flow_only = Setup(setup.hull, dataclasses.replace(setup.directions, rates=(0.0,) * 5, flow=(0.3, 0.9)))
+    results = [run_chain(case, "hitandrun", 8000, 800, 64, 17, c, setup=flow_only) for c in range(4)]
+    assert results[0].extra["flow_reflections"] > 8000
+    s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
+                  results[0].batch_size)
+    W_exact = exact_response(case.packing, case.loads)["W"]
+    inf = s.informative
+    z = (s.mean[inf] - W_exact[inf]) / s.err[inf]
+    assert np.abs(z).max() <= 4.0, f"{case.describe()}: worst z = {np.abs(z).max():.2f}"

@@ -8,7 +8,9 @@ N = 2000 case is judged in microseconds. The forms follow what the jobs hold and
 - hit-and-run's direction set is dominated by its V modes, one per grain with a down-left
   contact, each along two lines to the floor and three rows: about n/4 modes of 2N + 5P
   entries; its setup finds ~3N dense boundary modes by block inverse iteration with one sparse factor;
-- a Metropolis sweep updates every q of the triangle below the load, each over its cone.
+- a Metropolis sweep updates every q of the triangle below the load, each over its cone;
+- without friction, a hit-and-run sweep ends with a billiard flow whose reflections each pass
+  over every force.
 The coefficients were measured on the development machine (benchmarks/bench_scale.py;
 docs/performance.md, "Scale") and are deliberately rounded up: an estimate is a budget.
 """
@@ -27,6 +29,9 @@ SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made
 # kernel); hit-and-run's V modes, ~n/4 of ~12N entries, make it ~N^3 in the limit (measured
 # 1.2 ms at N = 20, 3.2 ms at N = 40, 18.7 ms at N = 80)
 SWEEP_SECONDS = {"metropolis": (0.0, 1.0e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2.7)}
+# frictionless hit-and-run adds its billiard flow: ~0.41 x 0.1 x 3n reflections per sweep, each a
+# pass over the ~3n forces at ~2.6 ns, so ~1e-9 n^2 = 4e-9 N^4 s (measured 9.6 ms at N = 40)
+FLOW_SWEEP_SECONDS = (0.0, 4.0e-9, 4.0)
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
 # its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
 # ~3N vectors), measured 7.0 s at N = 40 and 46 s at N = 80
@@ -98,6 +103,8 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
+    if sampler == "hitandrun" and not case.mu:
+        sweep_seconds += _power_law(FLOW_SWEEP_SECONDS, N) * (P / (2 * N + 1)) ** 2
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
                         friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
                         sweep_seconds * longest_chain, chains)

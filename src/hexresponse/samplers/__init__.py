@@ -1,8 +1,8 @@
 """Exact samplers of the uniform force ensemble, and one chain runner serving both.
 
 Layout: `base` (the engine protocol, RNG seeding, errors), one module per engine with its
-numba kernel (`metropolis`, `hitandrun`), the hit-and-run directions (`directions`), a
-packing's stored setup (`setups`), and the runner (`chains`).
+numba kernel (`metropolis`, `hitandrun`), the hit-and-run directions (`directions`) and its
+billiard flow over them (`billiard`), a packing's stored setup (`setups`), and the runner (`chains`).
 """
 from .base import SamplerError, SamplerInvariantError
 from .chains import SAMPLERS, ChainResult, default_sampler, run_chain, sampling_problems

@@ -20,8 +20,9 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
   in every packing measured: wheels and patches span it).
 Wheels, patches and the complement span the null space, which makes the sampler exact;
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
-(`WALL_RATES` without friction; with it `FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES`
-under pressure). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
+(`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
+mixing, `billiard`; with friction `FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES` under
+pressure, and no flow). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
 by `setups`.
 """
 from __future__ import annotations
@@ -307,11 +308,20 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
 BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
 # Moves per sweep per direction, by group (wheels, patches, V, strips, dense complement).
 ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
-# Frictionless: the wall mode is the slowest and its strips are cheap, so they move 8 times per
-# sweep; the V modes cost most of a sweep, and half of them keeps the lattice directions and the
-# apex mixed (a quarter starved the apex at F/p = 15). About 2-3x the worst grain's ESS per CPU
-# second at N = 30 under pressure (benchmarks/bench_wall_mixing.py).
+# Chords alone (the frictionless default before the flow): the wall mode is the slowest and its
+# strips are cheap, so they move 8 times per sweep; the V modes cost most of a sweep, and half of
+# them keeps the lattice directions and the apex mixed (a quarter starved the apex at F/p = 15).
+# About 2-3x the worst grain's ESS per CPU second of ONCE_EACH_RATES at N = 30 under pressure
+# (benchmarks/bench_wall_mixing.py).
 WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
+# The billiard flow per sweep (`billiard`): (time, persistence of the velocity); NO_FLOW: none.
+NO_FLOW = (0.0, 0.0)
+# Frictionless default: the flow over the whole frame carries the global mixing (wall and apex
+# modes, the lattice directions), so the chords keep only the cheap local moves and the dense
+# complement, which with the wheels and patches span the null space. At N = 30 and 40 under
+# pressure about 6-7x the worst grain's ESS per CPU second of WALL_RATES (docs/performance.md).
+FLOW_RATES = (1.0, 1.0, 0.0, 0.0, 1.0 / BOUNDARY_FRACTION)
+WALL_FLOW = (0.1, 0.99)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
 # trade is the slow mode there (benchmarks/bench_friction.py).
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
@@ -376,6 +386,12 @@ class DirectionSet:
     n_boundary: int
     n_strip: int = 0
     rates: tuple[float, ...] = ONCE_EACH_RATES  # moves per direction per sweep, by group (as `sizes`)
+    flow: tuple[float, float] = NO_FLOW  # billiard flow per sweep over the frame (`frame_rows`): time, persistence
+
+    @property
+    def frame_rows(self) -> int:
+        """The billiard's frame: every group but the dense complement (local reflections)."""
+        return self.n_wheels + self.n_patch + self.n_v + self.n_strip
 
     @property
     def sizes(self) -> list[int]:
@@ -407,7 +423,8 @@ def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
 
 
 def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
-                  with_strip_modes: bool = True, rates: tuple[float, ...] = WALL_RATES) -> DirectionSet:
+                  with_strip_modes: bool = True, rates: tuple[float, ...] = FLOW_RATES,
+                  flow: tuple[float, float] = WALL_FLOW) -> DirectionSet:
     """Wheels, patch modes, V modes, wall strip modes and the dense complement; without patch
     modes the complement is the whole dense boundary basis (the `hitandrun-local` variant)."""
     system = hull.system
@@ -429,7 +446,7 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]), tuple(rates))
+                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]), tuple(rates), tuple(flow))
 
 
 FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 variables, 6 self-stresses in the bulk

@@ -5,8 +5,9 @@ A move picks a direction v (a self-stress from `directions`), computes the exact
 the uniform measure on the polytope {f >= 0 : A f = b} invariant, and the directions
 span its affine hull, so the chain is exact for any right wall, pressure and overload.
 A sweep makes, per direction group, its size times its rate moves (`DirectionSet.groups`; the
-rates are the set's, `directions.WALL_RATES` without friction), each along a direction drawn at
-random within the group.
+rates are the set's, `directions.FLOW_RATES` without friction), each along a direction drawn at
+random within the group; then, where the set has a flow (`DirectionSet.flow`), a billiard run
+over its frame of local and global self-stresses (`billiard`), which keeps the same measure.
 """
 from __future__ import annotations
 
@@ -18,6 +19,7 @@ import scipy.sparse.linalg as spla
 
 from ..case import Case
 from .base import BALANCE_TOLERANCE, accumulate_frozen
+from .billiard import _flow, _refresh, flow_work, frame
 from .directions import DirectionSet
 
 
@@ -67,8 +69,10 @@ def _chord_move(d, f, moves):
 
 
 @numba.njit(cache=True)
-def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts):
-    """n_sweeps sweeps of f (n_reduced,) in place. counts (2,): [moves with a chord, moves without].
+def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow):
+    """n_sweeps sweeps of f (n_reduced,) in place. counts (3,): [moves with a chord, moves without,
+    reflections]. flow: None, or (frame, u (n_rows,), w (n_reduced,), time, persistence) for a
+    billiard run after each sweep's chord moves (None is compiled out).
     If batch_size > 0, W of sweep s is added to batch_sum[s // batch_size] (rows, n_grains) and
     W^2 to sum_sq (n_grains,)."""
     group_start, group_moves = moves.group_start, moves.group_moves
@@ -84,6 +88,10 @@ def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, cou
                     counts[0] += 1
                 else:
                     counts[1] += 1
+        if flow is not None:
+            fr, u, w, time, persistence = flow
+            _refresh(fr, u, w, persistence)
+            counts[2] += _flow(f, fr, u, w, time)
         if batch_size > 0:
             b = sweep // batch_size
             for g in range(n_grains):
@@ -113,17 +121,31 @@ class HitAndRunEngine:
         self.W_map = W_map
         self.load_map = _LoadMap(W_map.indptr.astype(np.int64), W_map.indices.astype(np.int64), W_map.data)
         self.scale = max(case.p1, case.p2, case.F)
-        self.counts = np.zeros(2, np.int64)
+        self.counts = np.zeros(3, np.int64)
         self.max_drift = 0.0
         nnz = np.diff(directions.indptr)
         mean_nnz = [nnz[a:b].mean() if b > a else 0.0 for a, b in zip(group_start, group_start[1:])]
         self.work_per_sweep = int(group_moves @ mean_nnz) + self.W_map.nnz
+        self.flow = None
+        flow_time, persistence = directions.flow
+        if flow_time > 0 and directions.frame_rows:
+            fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
+                       len(self.f))
+            velocity = np.zeros(directions.frame_rows)
+            # the first velocity is a full draw (persistence 0), made once the kernel's RNG is seeded
+            self._first_velocity = (fr, velocity, np.zeros(len(self.f)))
+            self.flow = (*self._first_velocity, float(flow_time), float(persistence))
+            self.work_per_sweep += flow_work(fr, flow_time)
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.directions.n_directions == 0:
             accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
             return
-        _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts)
+        if self.flow is not None and self._first_velocity is not None:
+            _refresh(*self._first_velocity, 0.0)
+            self._first_velocity = None
+        _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts,
+                    self.flow)
         residual = self.A @ self.f - self.b
         drift = float(np.abs(residual).max())
         self.max_drift = max(self.max_drift, drift)
@@ -144,4 +166,6 @@ class HitAndRunEngine:
     def extra(self):
         d = self.directions
         return {"n_wheels": d.n_wheels, "n_patch_modes": d.n_patch, "n_v_modes": d.n_v,
-                "n_strip_modes": d.n_strip, "n_complement_modes": d.n_boundary}
+                "n_strip_modes": d.n_strip, "n_complement_modes": d.n_boundary,
+                "flow_time": float(d.flow[0]), "flow_persistence": float(d.flow[1]),
+                "flow_reflections": int(self.counts[2])}

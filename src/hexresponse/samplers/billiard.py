@@ -1,0 +1,120 @@
+"""The billiard flow of the hit-and-run sampler: long straight runs through the polytope.
+
+A chord move along one self-stress is cut by the contact of its support nearest zero, so a
+collective mode (the load along a wall, say) moves by a short step each time and diffuses.
+The flow instead moves all forces at once and reflects off every contact that reaches zero.
+
+It runs in the coefficients c of the frame of self-stresses D (rows: the wheels, patch modes,
+V modes and wall strip modes of the direction set), f = f0 + D^T c, with a velocity u in c:
+- between contacts, c moves straight, so f moves with velocity w = D^T u;
+- when contact k reaches f_k = 0, u reflects off that facet, whose normal in c is the column
+  D[:, k]: u -> u - 2 (D[:, k] . u / |D[:, k]|^2) D[:, k]. Then w_k -> -w_k, and only the
+  forces of the frame rows that hold contact k change velocity, so a reflection is local.
+
+The frame is overcomplete (more rows than the null space has dimensions); c then moves
+freely along the kernel of D^T, which no constraint and no reflection sees, and what f
+sees is a billiard on a bounded polytope, the linear image of the force polytope.
+
+Why it is exact: the flow for a fixed time keeps the volume of (c, u) and |u|, so it keeps the
+product of the uniform measure on the polytope and the standard normal in u. The velocity is
+refreshed partially before each run, u -> rho u + sqrt(1 - rho^2) xi (xi standard normal),
+which keeps that normal; the chord moves keep the uniform measure whatever u is. So the
+chain's stationary force distribution is still the uniform one. A persistent velocity (rho
+close to 1) keeps each collective mode moving the same way over many sweeps: its
+displacement then grows in proportion to the time, not to its square root, which is the
+gain (docs/performance.md, "Billiard flow").
+"""
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numba
+import numpy as np
+import scipy.sparse as sp
+
+# Reflections per contact per unit flow time: 0.41 at N = 20, 30 and 40 under pressure with the
+# default frame. Each reflection scans and moves every variable, a streaming pass that costs
+# about 0.4 of a chord move's update per variable (2.5-3 against 6.6-8 ns, docs/performance.md).
+# Together they give the flow's share of a sweep's work, in chord updates.
+REFLECTIONS_PER_CONTACT = 0.41
+SCAN_COST = 0.4
+
+
+class Frame(NamedTuple):
+    """The frame D (n_rows, n_vars) twice: by rows for w = D^T u, by columns for a facet's normal."""
+
+    row_ptr: np.ndarray     # (n_rows + 1,) int64
+    row_var: np.ndarray     # (nnz,) int64, reduced variable of each non-zero
+    row_value: np.ndarray   # (nnz,) float64
+    col_ptr: np.ndarray     # (n_vars + 1,) int64
+    col_row: np.ndarray     # (nnz,) int64, frame row of each non-zero
+    col_value: np.ndarray   # (nnz,) float64
+
+
+def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: int, n_vars: int) -> Frame:
+    """The first n_rows directions of a CSR direction set over n_vars reduced variables."""
+    rows = sp.csr_matrix((values, indices, indptr), shape=(len(indptr) - 1, n_vars))[:n_rows].tocsr()
+    rows.sort_indices()
+    cols = rows.tocsc()
+    cols.sort_indices()
+    return Frame(rows.indptr.astype(np.int64), rows.indices.astype(np.int64), rows.data.astype(np.float64),
+                 cols.indptr.astype(np.int64), cols.indices.astype(np.int64), cols.data.astype(np.float64))
+
+
+def flow_work(fr: Frame, flow_time: float) -> int:
+    """The flow's expected work per sweep, in chord updates: the refresh's D^T u, and the
+    reflections' passes over every variable."""
+    n_vars = fr.col_ptr.shape[0] - 1
+    reflections = REFLECTIONS_PER_CONTACT * n_vars * flow_time
+    return int(fr.row_var.shape[0] + SCAN_COST * reflections * n_vars)
+
+
+@numba.njit(cache=True)
+def _refresh(fr, u, w, persistence):
+    """u (n_rows,) -> persistence u + sqrt(1 - persistence^2) xi, then w (n_vars,) = D^T u."""
+    keep = np.sqrt(1.0 - persistence * persistence)
+    for i in range(u.shape[0]):
+        u[i] = persistence * u[i] + keep * np.random.standard_normal()
+    w[:] = 0.0
+    for i in range(u.shape[0]):
+        ui = u[i]
+        for p in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
+            w[fr.row_var[p]] += fr.row_value[p] * ui
+
+
+@numba.njit(cache=True)
+def _flow(f, fr, u, w, time):
+    """Move f (n_vars,) for `time` with velocity w = D^T u, reflecting u (n_rows,) and w off every
+    contact that reaches zero. Returns the number of reflections."""
+    n_vars = f.shape[0]
+    reflections = 0
+    while True:
+        t_hit = np.inf
+        k_hit = -1
+        for k in range(n_vars):
+            if w[k] < 0.0:
+                t = -max(f[k], 0.0) / w[k]
+                if t < t_hit:
+                    t_hit = t
+                    k_hit = k
+        if t_hit >= time:
+            for k in range(n_vars):
+                f[k] += time * w[k]
+            return reflections
+        for k in range(n_vars):
+            f[k] += t_hit * w[k]
+        f[k_hit] = 0.0
+        time -= t_hit
+        reflections += 1
+        along = 0.0
+        norm2 = 0.0
+        for p in range(fr.col_ptr[k_hit], fr.col_ptr[k_hit + 1]):
+            along += fr.col_value[p] * u[fr.col_row[p]]
+            norm2 += fr.col_value[p] * fr.col_value[p]
+        scale = 2.0 * along / norm2
+        for p in range(fr.col_ptr[k_hit], fr.col_ptr[k_hit + 1]):
+            i = fr.col_row[p]
+            du = scale * fr.col_value[p]
+            u[i] -= du
+            for q in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
+                w[fr.row_var[q]] -= du * fr.row_value[q]
