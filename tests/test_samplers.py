@@ -267,15 +267,15 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
 
 
 def _frame_and_state(case):
+    import scipy.sparse as sp
+
     from hexresponse.samplers import prepare
     from hexresponse.samplers.billiard import frame
     setup = prepare(case, "hitandrun")
     d = setup.directions
     pos = np.flatnonzero(setup.hull.positive)
     fr = frame(d.indptr, d.indices, d.values, d.frame_rows, len(pos))
-    D = np.zeros((d.frame_rows, len(pos)))
-    for i in range(d.frame_rows):
-        D[i, d.indices[d.indptr[i]:d.indptr[i + 1]]] = d.values[d.indptr[i]:d.indptr[i + 1]]
+    D = sp.csr_matrix((d.values, d.indices, d.indptr), shape=(d.n_directions, len(pos)))[:d.frame_rows].toarray()
     return setup, pos, fr, D
 
 

@@ -127,23 +127,23 @@ class HitAndRunEngine:
         mean_nnz = [nnz[a:b].mean() if b > a else 0.0 for a, b in zip(group_start, group_start[1:])]
         self.work_per_sweep = int(group_moves @ mean_nnz) + self.W_map.nnz
         self.flow = None
+        # the first velocity is a full draw (persistence 0), made once the kernel's RNG is seeded
+        self._velocity_drawn = False
         flow_time, persistence = directions.flow
         if flow_time > 0 and directions.frame_rows:
             fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
                        len(self.f))
-            velocity = np.zeros(directions.frame_rows)
-            # the first velocity is a full draw (persistence 0), made once the kernel's RNG is seeded
-            self._first_velocity = (fr, velocity, np.zeros(len(self.f)))
-            self.flow = (*self._first_velocity, float(flow_time), float(persistence))
+            self.flow = (fr, np.zeros(directions.frame_rows), np.zeros(len(self.f)), float(flow_time),
+                         float(persistence))
             self.work_per_sweep += flow_work(fr, flow_time)
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.directions.n_directions == 0:
             accumulate_frozen(self.W_map @ self.f, n_sweeps, batch_size, batch_sum, sum_sq)
             return
-        if self.flow is not None and self._first_velocity is not None:
-            _refresh(*self._first_velocity, 0.0)
-            self._first_velocity = None
+        if self.flow is not None and not self._velocity_drawn:
+            _refresh(*self.flow[:3], 0.0)
+            self._velocity_drawn = True
         _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts,
                     self.flow)
         residual = self.A @ self.f - self.b
