@@ -24,4 +24,5 @@ rule all:
         rules.findings.output,
         rules.convergence_table.output,
         # every chain is a target too, so a deleted chain is resampled (and only it)
-        [f for packing in CHAIN_RUNS for f in chain_files(packing) + extension_files(packing)],
+        [f for packing in CHAIN_RUNS for f in chain_files(packing)],
+        lambda w: [f for packing in CHAIN_RUNS for f in extension_files(packing)],

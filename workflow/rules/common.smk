@@ -1,5 +1,6 @@
 # The grid, the result layout and the helpers every rule file uses.
 # A bad config stops here, before any job, with one message naming the case.
+import json
 import sys
 from pathlib import Path
 
@@ -33,6 +34,11 @@ def chain_files(packing):
 
 
 def extension_files(packing):
+    """The extension chains of a packing: none unless its second planning round (a checkpoint,
+    so this is known only once the production chains are done) planned extra sweeps."""
+    plan = checkpoints.plan_extension.get(packing=packing).output[0]
+    if not json.loads(Path(plan).read_text())["extra_sweeps"]:
+        return []
     return expand(rules.extend_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 
 

@@ -2,7 +2,9 @@
 # own, shared by every F of the same (N, P, p1, p2, wall).
 # setup (hull, directions) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain
 # length: fixed, or from the error and ESS targets) -> chain -> extension plan (a second
-# round where the chains missed a target) -> extension (possibly empty).
+# round where the chains missed a target; a checkpoint) -> extension, only where it planned
+# extra sweeps (`extension_files`), so a packing that converged in the first round runs no
+# further job.
 
 
 rule prepare_packing:
@@ -71,7 +73,7 @@ rule sample_chain:
         "../scripts/sample_chain.py"
 
 
-rule plan_extension:
+checkpoint plan_extension:
     input:
         chains=lambda w: chain_files(w.packing),
     output:
