@@ -113,7 +113,7 @@ def test_plan_sweeps_asks_for_the_ess_target():
     n_used = 32 * 20
     plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 32, 10 ** 6, 32, ess_wanted=8 * 8 * n_used)
     # the worst grain of max(within, between) errors over 8 chains asks for up to ~2x more
-    assert 0.7 <= plan["required_sweeps"] / (8 * n_used * PLAN_SAFETY) <= 3.0
+    assert 0.7 <= plan["required_sweeps"] / (8 * n_used) <= 3.0
 
 
 def test_plan_sweeps_plans_for_rhat_to_pass_on_every_grain():
@@ -125,7 +125,7 @@ def test_plan_sweeps_plans_for_rhat_to_pass_on_every_grain():
     pilots = _chains(case, [0.0] * 8, B=64, size=20)
     n_used = 32 * 20
     plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 32, 10 ** 6, 1024, ess_wanted=1.0)
-    planned_ess = plan["required_sweeps"] / PLAN_SAFETY / n_used * (8 * n_used)
+    planned_ess = plan["required_sweeps"] / n_used * (8 * n_used)
     assert 700 <= planned_ess <= 4000
 
 

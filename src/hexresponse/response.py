@@ -95,13 +95,17 @@ class PrecisionTarget:
         return worst <= 1.0, worst
 
 
-PLAN_SAFETY = 1.25   # pilot error estimates are noisy: plan a quarter more
+# Pilot error estimates are noisy: the error target plans a quarter more. The ESS and R-hat
+# plans need no margin: the smallest ESS over thousands of grains errs low already, and the
+# R-hat plan passes every grain at 95% by the union bound (the default grid's production
+# chains ended with R-hat at most 1.008 against the limit 1.01, planned with the margin).
+PLAN_SAFETY = 1.25
 
 
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
                    ess_of_data: np.ndarray, chains: int, batches: int) -> float:
-    """Sweeps per chain at which the merged chains meet the error target and the ESS target
-    on every grain, and, with an ESS target, every grain's R-hat passes with probability
+    """Sweeps per chain at which the merged chains meet the error target (with PLAN_SAFETY)
+    and the ESS target on every grain, and, with an ESS target, every grain's R-hat passes with probability
     RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for `chains` chains of
     `batches` batches). Errors scale as 1/sqrt(n) and ESS as n, from data of n_data sweeps
     per chain."""
@@ -110,7 +114,7 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
         W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
         wanted = np.isfinite(W_target) & s.informative
         if wanted.any():
-            need = float(np.max((s.err[wanted] / W_target[wanted]) ** 2)) * n_data
+            need = float(np.max((s.err[wanted] / W_target[wanted]) ** 2)) * n_data * PLAN_SAFETY
     if ess_wanted:
         ess = ess_of_data[s.informative]
         ess = ess[np.isfinite(ess)]
@@ -118,7 +122,7 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
         # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
         need = max(need, sweeps_for_rhat(ess_of_data[s.informative], n_data, chains, batches, RHAT_PASS))
-    return need * PLAN_SAFETY
+    return need
 
 
 def sweep_cap(chain: xr.Dataset, max_sweeps: int, max_work: float | None) -> int:
