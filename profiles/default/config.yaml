@@ -2,7 +2,7 @@
 # `--workflow-profile profiles/default` (the default location snakemake looks in).
 cores: 2
 # the greedy scheduler: the default ILP solves a linear program each time a core frees up;
-# greedy ran the CI grid in 241 s of wall (461 s CPU) against 285 s (550 s) with ILP, side by side
+# greedy ran the CI grid in 241 s of wall (461 s CPU) against 285 s (550 s) with ILP, one run after the other
 scheduler: greedy
 rerun-incomplete: true
 printshellcmds: true
