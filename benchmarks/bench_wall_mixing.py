@@ -22,7 +22,14 @@ import numpy as np
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import FLOW_RATES, NO_FLOW, ONCE_EACH_RATES, WALL_FLOW, WALL_RATES
+from hexresponse.samplers.directions import (
+    FLOW_RATES,
+    NO_FLOW,
+    ONCE_EACH_RATES,
+    WALL_FLOW,
+    WALL_RATES,
+    DirectionSet,
+)
 from hexresponse.samplers.setups import Setup
 from hexresponse.statistics import converged, summarise
 
@@ -45,7 +52,20 @@ def _rates(v: float, strips: float) -> tuple[float, ...]:
     return ONCE_EACH_RATES[:2] + (v, strips) + ONCE_EACH_RATES[4:]
 
 
-# name: (chord rates by group, billiard flow (time per sweep, persistence))
+@dataclasses.dataclass
+class _ShortFrame(DirectionSet):
+    """A direction set whose flow frame holds only its first `frame_groups` groups (wheels,
+    patches, V, strips): the rest move by chords alone."""
+
+    frame_groups: int = 4
+
+    @property
+    def frame_rows(self) -> int:
+        return sum(self.sizes[:self.frame_groups])
+
+
+B = FLOW_RATES[4]
+# name: (chord rates by group, billiard flow (time per sweep, persistence)[, groups in the frame])
 VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
             "V modes 1/4": (_rates(0.25, 1.0), NO_FLOW),
             "strips 8x": (_rates(1.0, 8.0), NO_FLOW),
@@ -58,7 +78,10 @@ VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
             "local chords + flow 0.03": (FLOW_RATES, (0.03, WALL_FLOW[1])),
             "local chords + flow 0.3": (FLOW_RATES, (0.3, WALL_FLOW[1])),
             "local chords + flow 0.1, persistence 0": (FLOW_RATES, (0.1, 0.0)),
-            "local chords + flow 0.1, persistence 0.9": (FLOW_RATES, (0.1, 0.9))}
+            "local chords + flow 0.1, persistence 0.9": (FLOW_RATES, (0.1, 0.9)),
+            "frame without strips, strips chords 8": ((1, 1, 0, 8, B), WALL_FLOW, 3),
+            "frame without strips, strips chords 1": ((1, 1, 0, 1, B), WALL_FLOW, 3),
+            "frame wheels + patches, V 1/2, strips 8": ((1, 1, 0.5, 8, B), WALL_FLOW, 2)}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
@@ -70,8 +93,11 @@ def _pilot(chain):
 
 
 def _production(args):
-    chain, start, (rates, flow) = args
-    setup = Setup(SETUP.hull, dataclasses.replace(SETUP.directions, rates=rates, flow=flow))
+    chain, start, (rates, flow, *groups) = args
+    directions = dataclasses.replace(SETUP.directions, rates=rates, flow=flow)
+    if groups:
+        directions = _ShortFrame(**vars(directions), frame_groups=groups[0])
+    setup = Setup(SETUP.hull, directions)
     return run_chain(CASE, "hitandrun", SWEEPS, 0, 1024, SEED, chain, setup=setup, start=start, stage=1)
 
 
