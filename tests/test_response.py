@@ -183,3 +183,26 @@ def test_extension_job_writes_a_chain_file_that_joins(tmp_path, extra):
     assert joined.attrs["sweeps"] == 64 + extra and joined.sizes["batch"] == 32 + extra // 2
     # the second round's estimate of the sweeps needed rides on the joined chain, to the merge
     assert joined.attrs["required_sweeps"] == 1234.0
+
+
+def test_a_second_round_without_extension_still_reports_its_estimate_and_cap(tmp_path):
+    """A packing whose second round could add nothing (its cap leaves no room) runs no extension
+    job; the merge reads that round's estimate of the sweeps needed, and its cap, from the plan."""
+    import json
+
+    from hexresponse.io import write_atomic
+    from hexresponse.jobs import _chains as chain_files_joined
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    paths = []
+    for k, ds in enumerate(_chains(case, [0.0, 0.0, 0.0, 0.5])):
+        paths.append(tmp_path / f"chain{k}.nc")
+        write_atomic(ds.assign_attrs(cap_hit=0, required_sweeps=3000.0), paths[-1])
+    plan = tmp_path / "extension_plan.json"
+    plan.write_text(json.dumps({"extra_sweeps": 0, "required_sweeps": 5e5, "cap_hit": True}))
+    with pytest.warns(NotConvergedWarning, match="500000 sweeps per chain"):
+        merged = merge_chains(case, chain_files_joined(paths, [], str(plan)))
+    assert int(merged.attrs["sweeps_needed"]) == 500000 and int(merged.attrs["cap_hit"]) == 1
+    # without the plan, the first round's estimate is all there is
+    with pytest.warns(NotConvergedWarning):
+        first = merge_chains(case, chain_files_joined(paths, []))
+    assert int(first.attrs["sweeps_needed"]) == 3000 and int(first.attrs["cap_hit"]) == 0

@@ -4,9 +4,10 @@ Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pi
 (burn_in sweeps from a dispersed start, per chain) -> `plan_job` (the chain length, from the
 error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
 `extension_plan_job` (the second planning round) -> `extension_job` (per chain, where that
-round planned extra sweeps). Then, per case, `merge_job` (the response dataset, and the only place a case's convergence is
-judged and warned about), and over the grid `collapse_job`, `penetration_job`, `force_distribution_job`, `findings_job`,
-`convergence_job` and `figure_job`. Every output is written atomically.
+round planned extra sweeps). Then, per case, `merge_job` (the response dataset, and the only
+place a case's convergence is judged and warned about), and over the grid `collapse_job`,
+`penetration_job`, `force_distribution_job`, `findings_job`, `convergence_job` and
+`figure_job`. Every output is written atomically.
 """
 from __future__ import annotations
 
@@ -154,17 +155,28 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
     write_atomic(ds, out)
 
 
-def _chains(production: list[str], extensions: list[str]) -> list[xr.Dataset]:
+def _chains(production: list[str], extensions: list[str], extension_plan: str | None = None) -> list[xr.Dataset]:
+    """Each production chain joined with its extension. The second round's estimate of the
+    sweeps needed (and whether its cap binds) comes from its plan, which exists whether or not
+    it asked for an extension."""
     extensions = list(extensions) or [None] * len(production)
-    return [join_extension(xr.load_dataset(p), xr.load_dataset(e) if e else None)
-            for p, e in zip(production, extensions)]
+    second = json.loads(Path(extension_plan).read_text()) if extension_plan else None
+    chains = []
+    for p, e in zip(production, extensions):
+        ds = xr.load_dataset(p)
+        if second is not None:
+            ds.attrs.update(required_sweeps=float(second["required_sweeps"]),
+                            cap_hit=int(int(ds.attrs.get("cap_hit", 0)) or second["cap_hit"]))
+        chains.append(join_extension(ds, xr.load_dataset(e) if e else None))
+    return chains
 
 
 def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str, loaded_extensions=(),
-              unloaded_extensions=()) -> None:
+              unloaded_extensions=(), loaded_plan: str | None = None, unloaded_plan: str | None = None) -> None:
     """The response dataset of one case from its chains (and its baseline's), each joined
-    with its extension."""
-    ds = merge_chains(run.case, _chains(loaded, loaded_extensions), _chains(unloaded, unloaded_extensions) or None,
+    with its extension; the plans are the packings' second planning rounds."""
+    ds = merge_chains(run.case, _chains(loaded, loaded_extensions, loaded_plan),
+                      _chains(unloaded, unloaded_extensions, unloaded_plan) or None,
                       config=run.params(), target=precision_target(run), history=_history("merge_job"))
     write_atomic(ds, out)
 

@@ -33,11 +33,14 @@ def chain_files(packing):
     return expand(rules.sample_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 
 
+def extension_plan(packing):
+    return checkpoints.plan_extension.get(packing=packing).output[0]
+
+
 def extension_files(packing):
     """The extension chains of a packing: none unless its second planning round (a checkpoint,
     so this is known only once the production chains are done) planned extra sweeps."""
-    plan = checkpoints.plan_extension.get(packing=packing).output[0]
-    if not json.loads(Path(plan).read_text())["extra_sweeps"]:
+    if not json.loads(Path(extension_plan(packing)).read_text())["extra_sweeps"]:
         return []
     return expand(rules.extend_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 

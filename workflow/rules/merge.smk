@@ -7,6 +7,8 @@ rule merge_response:
         loaded_extensions=lambda w: extension_files(w.case),
         unloaded=lambda w: chain_files(baseline(w.case)) if baseline(w.case) else [],
         unloaded_extensions=lambda w: extension_files(baseline(w.case)) if baseline(w.case) else [],
+        loaded_plan=lambda w: extension_plan(w.case),
+        unloaded_plan=lambda w: extension_plan(baseline(w.case)) if baseline(w.case) else [],
     output:
         LAYOUT.response(),
     params:
