@@ -64,8 +64,18 @@ class _ShortFrame(DirectionSet):
         return sum(self.sizes[:self.frame_groups])
 
 
+def _scaled(directions: DirectionSet, scales: tuple[float, ...]) -> DirectionSet:
+    """The same directions with each group's rows scaled: chords do not see a direction's
+    length, the flow does (a longer row moves its self-stress faster)."""
+    group_start, _ = directions.groups()
+    row_scale = np.repeat(np.asarray(scales, float), np.diff(group_start))
+    per_entry = np.repeat(row_scale, np.diff(directions.indptr))
+    return dataclasses.replace(directions, values=directions.values * per_entry)
+
+
 B = FLOW_RATES[4]
-# name: (chord rates by group, billiard flow (time per sweep, persistence)[, groups in the frame])
+# name: (chord rates by group, billiard flow (time per sweep, persistence)[, groups in the frame
+# [, scale of each group's rows]])
 VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
             "V modes 1/4": (_rates(0.25, 1.0), NO_FLOW),
             "strips 8x": (_rates(1.0, 8.0), NO_FLOW),
@@ -81,7 +91,10 @@ VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
             "local chords + flow 0.1, persistence 0.9": (FLOW_RATES, (0.1, 0.9)),
             "frame without strips, strips chords 8": ((1, 1, 0, 8, B), WALL_FLOW, 3),
             "frame without strips, strips chords 1": ((1, 1, 0, 1, B), WALL_FLOW, 3),
-            "frame wheels + patches, V 1/2, strips 8": ((1, 1, 0.5, 8, B), WALL_FLOW, 2)}
+            "frame wheels + patches, V 1/2, strips 8": ((1, 1, 0.5, 8, B), WALL_FLOW, 2),
+            "default, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 1, 3, 1)),
+            "default, V x2, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 2, 3, 1)),
+            "default, wheels and patches x1/2 in the flow": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1, 1))}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
@@ -93,10 +106,12 @@ def _pilot(chain):
 
 
 def _production(args):
-    chain, start, (rates, flow, *groups) = args
+    chain, start, (rates, flow, *frame) = args
     directions = dataclasses.replace(SETUP.directions, rates=rates, flow=flow)
-    if groups:
-        directions = _ShortFrame(**vars(directions), frame_groups=groups[0])
+    if frame and frame[0] < 4:
+        directions = _ShortFrame(**vars(directions), frame_groups=frame[0])
+    if len(frame) > 1:
+        directions = _scaled(directions, frame[1])
     setup = Setup(SETUP.hull, directions)
     return run_chain(CASE, "hitandrun", SWEEPS, 0, 1024, SEED, chain, setup=setup, start=start, stage=1)
 
