@@ -18,10 +18,11 @@ install: $(STAMP)
 figures: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
 
-# docs/findings.md: the claims page of the extended grid (N up to 80), regenerated from its results
+# docs/findings.md: the claims page of the paper grid under the paper preset (every case
+# converged, every G error <= 0.005; about 47 min here from nothing), regenerated from its results
 findings: $(STAMP)
-	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/extended.yaml
-	cp results/extended/analysis/findings.md docs/findings.md
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --config preset=paper
+	cp results/analysis/findings.md docs/findings.md
 
 # the reduced grid through a real one-node SLURM cluster on this machine (root; opt-in)
 slurm-local: $(STAMP)
