@@ -94,7 +94,8 @@ VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
             "frame wheels + patches, V 1/2, strips 8": ((1, 1, 0.5, 8, B), WALL_FLOW, 2),
             "default, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 1, 3, 1)),
             "default, V x2, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 2, 3, 1)),
-            "default, wheels and patches x1/2 in the flow": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1, 1))}
+            "default, wheels and patches x1/2 in the flow": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1, 1)),
+            "default, wheels and patches x1/2, V x2, strips x3": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3, 1))}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
