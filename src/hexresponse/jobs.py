@@ -156,19 +156,11 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
 
 
 def _chains(production: list[str], extensions: list[str], extension_plan: str | None = None) -> list[xr.Dataset]:
-    """Each production chain joined with its extension. The second round's estimate of the
-    sweeps needed (and whether its cap binds) comes from its plan, which exists whether or not
-    it asked for an extension."""
+    """Each production chain joined with its extension and its packing's second planning round."""
     extensions = list(extensions) or [None] * len(production)
     second = json.loads(Path(extension_plan).read_text()) if extension_plan else None
-    chains = []
-    for p, e in zip(production, extensions):
-        ds = xr.load_dataset(p)
-        if second is not None:
-            ds.attrs.update(required_sweeps=float(second["required_sweeps"]),
-                            cap_hit=int(int(ds.attrs.get("cap_hit", 0)) or second["cap_hit"]))
-        chains.append(join_extension(ds, xr.load_dataset(e) if e else None))
-    return chains
+    return [join_extension(xr.load_dataset(p), xr.load_dataset(e) if e else None, second)
+            for p, e in zip(production, extensions)]
 
 
 def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str, loaded_extensions=(),

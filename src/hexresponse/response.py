@@ -105,9 +105,9 @@ PLAN_SAFETY = 1.25
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
                    ess_of_data: np.ndarray, chains: int, batches: int) -> float:
     """Sweeps per chain at which the merged chains meet the error target (with PLAN_SAFETY)
-    and the ESS target on every grain, and, with an ESS target, every grain's R-hat passes with probability
-    RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for `chains` chains of
-    `batches` batches). Errors scale as 1/sqrt(n) and ESS as n, from data of n_data sweeps
+    and the ESS target on every grain, and, with an ESS target, every grain's R-hat passes
+    with probability RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for
+    `chains` chains of `batches` batches). Errors scale as 1/sqrt(n) and ESS as n, from data of n_data sweeps
     per chain."""
     need = 0.0
     if target.active:
@@ -188,11 +188,19 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
     return plan
 
 
-def join_extension(production: xr.Dataset, extension: xr.Dataset | None) -> xr.Dataset:
+def join_extension(production: xr.Dataset, extension: xr.Dataset | None,
+                   second_round: dict | None = None) -> xr.Dataset:
     """One chain from its production run and its extension (same batch size): batches
-    concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added."""
-    if extension is not None and "required_sweeps" in extension.attrs:  # the second round's estimate
-        production = production.assign_attrs(required_sweeps=float(extension.attrs["required_sweeps"]))
+    concatenated, per-sweep variance pooled about the joint mean, sweeps and CPU added.
+
+    The second planning round's estimate of the sweeps needed, and whether its cap binds, come
+    from `second_round` (its plan, which exists whether or not it asked for an extension), else
+    from the extension, which carries them."""
+    record = second_round if second_round is not None else (extension.attrs if extension is not None else {})
+    if "required_sweeps" in record:
+        production = production.assign_attrs(
+            required_sweeps=float(record["required_sweeps"]),
+            cap_hit=int(int(production.attrs.get("cap_hit", 0)) or int(record.get("cap_hit", 0))))
     if extension is None or "W_batch" not in extension or extension.sizes.get("batch", 0) == 0:
         return production
     if int(extension.attrs["batch_size"]) != int(production.attrs["batch_size"]):
