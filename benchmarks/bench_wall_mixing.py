@@ -23,9 +23,11 @@ from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
 from hexresponse.samplers.directions import (
+    FLOW_FRAME_SCALES,
     FLOW_RATES,
     NO_FLOW,
     ONCE_EACH_RATES,
+    UNSCALED_FRAME,
     WALL_FLOW,
     WALL_RATES,
     DirectionSet,
@@ -64,38 +66,33 @@ class _ShortFrame(DirectionSet):
         return sum(self.sizes[:self.frame_groups])
 
 
-def _scaled(directions: DirectionSet, scales: tuple[float, ...]) -> DirectionSet:
-    """The same directions with each group's rows scaled: chords do not see a direction's
-    length, the flow does (a longer row moves its self-stress faster)."""
-    group_start, _ = directions.groups()
-    row_scale = np.repeat(np.asarray(scales, float), np.diff(group_start))
-    per_entry = np.repeat(row_scale, np.diff(directions.indptr))
-    return dataclasses.replace(directions, values=directions.values * per_entry)
+def _variant(rates, flow, frame_groups: int = 4, frame_scales=UNSCALED_FRAME):
+    """(chord rates by group, billiard flow (time per sweep, persistence), groups in the frame,
+    length of each frame group's rows in the flow)."""
+    return rates, flow, frame_groups, frame_scales
 
 
 B = FLOW_RATES[4]
-# name: (chord rates by group, billiard flow (time per sweep, persistence)[, groups in the frame
-# [, scale of each group's rows]])
-VARIANTS = {"every direction once": (ONCE_EACH_RATES, NO_FLOW),
-            "V modes 1/4": (_rates(0.25, 1.0), NO_FLOW),
-            "strips 8x": (_rates(1.0, 8.0), NO_FLOW),
-            "V 1/4, strips 4x": (_rates(0.25, 4.0), NO_FLOW),
-            "V 1/4, strips 8x": (_rates(0.25, 8.0), NO_FLOW),
-            "V 1/2, strips 8x (WALL_RATES)": (WALL_RATES, NO_FLOW),
-            "V 1, strips 8x": (_rates(1.0, 8.0), NO_FLOW),
-            "WALL_RATES + flow 0.1": (WALL_RATES, WALL_FLOW),
-            "local chords + flow 0.1 (default)": (FLOW_RATES, WALL_FLOW),
-            "local chords + flow 0.03": (FLOW_RATES, (0.03, WALL_FLOW[1])),
-            "local chords + flow 0.3": (FLOW_RATES, (0.3, WALL_FLOW[1])),
-            "local chords + flow 0.1, persistence 0": (FLOW_RATES, (0.1, 0.0)),
-            "local chords + flow 0.1, persistence 0.9": (FLOW_RATES, (0.1, 0.9)),
-            "frame without strips, strips chords 8": ((1, 1, 0, 8, B), WALL_FLOW, 3),
-            "frame without strips, strips chords 1": ((1, 1, 0, 1, B), WALL_FLOW, 3),
-            "frame wheels + patches, V 1/2, strips 8": ((1, 1, 0.5, 8, B), WALL_FLOW, 2),
-            "default, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 1, 3, 1)),
-            "default, V x2, strips x3 in the flow": (FLOW_RATES, WALL_FLOW, 4, (1, 1, 2, 3, 1)),
-            "default, wheels and patches x1/2 in the flow": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1, 1)),
-            "default, wheels and patches x1/2, V x2, strips x3": (FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3, 1))}
+VARIANTS = {"every direction once": _variant(ONCE_EACH_RATES, NO_FLOW),
+            "V modes 1/4": _variant(_rates(0.25, 1.0), NO_FLOW),
+            "strips 8x": _variant(_rates(1.0, 8.0), NO_FLOW),
+            "V 1/4, strips 4x": _variant(_rates(0.25, 4.0), NO_FLOW),
+            "V 1/4, strips 8x": _variant(_rates(0.25, 8.0), NO_FLOW),
+            "V 1/2, strips 8x (WALL_RATES)": _variant(WALL_RATES, NO_FLOW),
+            "V 1, strips 8x": _variant(_rates(1.0, 8.0), NO_FLOW),
+            "WALL_RATES + flow 0.1": _variant(WALL_RATES, WALL_FLOW),
+            "local chords + flow 0.1, frame unscaled": _variant(FLOW_RATES, WALL_FLOW),
+            "local chords + flow 0.03": _variant(FLOW_RATES, (0.03, WALL_FLOW[1])),
+            "local chords + flow 0.3": _variant(FLOW_RATES, (0.3, WALL_FLOW[1])),
+            "local chords + flow 0.1, persistence 0": _variant(FLOW_RATES, (0.1, 0.0)),
+            "local chords + flow 0.1, persistence 0.9": _variant(FLOW_RATES, (0.1, 0.9)),
+            "frame without strips, strips chords 8": _variant((1, 1, 0, 8, B), WALL_FLOW, 3),
+            "frame without strips, strips chords 1": _variant((1, 1, 0, 1, B), WALL_FLOW, 3),
+            "frame wheels + patches, V 1/2, strips 8": _variant((1, 1, 0.5, 8, B), WALL_FLOW, 2),
+            "strips x3 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 1, 3)),
+            "V x2, strips x3 in the flow (default)": _variant(FLOW_RATES, WALL_FLOW, 4, FLOW_FRAME_SCALES),
+            "wheels and patches x1/2 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1)),
+            "wheels and patches x1/2, V x2, strips x3": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3))}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
@@ -107,12 +104,10 @@ def _pilot(chain):
 
 
 def _production(args):
-    chain, start, (rates, flow, *frame) = args
-    directions = dataclasses.replace(SETUP.directions, rates=rates, flow=flow)
-    if frame and frame[0] < 4:
-        directions = _ShortFrame(**vars(directions), frame_groups=frame[0])
-    if len(frame) > 1:
-        directions = _scaled(directions, frame[1])
+    chain, start, (rates, flow, frame_groups, frame_scales) = args
+    directions = dataclasses.replace(SETUP.directions, rates=rates, flow=flow, frame_scales=frame_scales)
+    if frame_groups < 4:
+        directions = _ShortFrame(**vars(directions), frame_groups=frame_groups)
     setup = Setup(SETUP.hull, directions)
     return run_chain(CASE, "hitandrun", SWEEPS, 0, 1024, SEED, chain, setup=setup, start=start, stage=1)
 
@@ -125,7 +120,7 @@ def main() -> int:
         starts = list(pool.map(_pilot, range(CHAINS)))
     print(f"{CASE.describe()}: {BURN_IN} burn-in + {SWEEPS} sweeps x {CHAINS} chains per variant")
     print(f"{'variant':<40} {'rhat_max':>8} {'worst':>9} {'ESS min':>8} {'worst':>9} {'us/sweep':>9} {'FOM':>6} "
-          f"{'x before':>8}")
+          f"{'x first':>8} {'reflections':>11}")
     first = None
     for name, variant in VARIANTS.items():
         with ProcessPoolExecutor(2) as pool:
@@ -135,12 +130,15 @@ def main() -> int:
         v = converged(s)
         cpu = sum(r.cpu_seconds for r in results)
         fom = v.ess_bulk_min / cpu
+        flow_time = variant[1][0]
+        reflections = sum(r.extra.get("flow_reflections", 0) for r in results) / max(
+            CHAINS * SWEEPS * SETUP.hull.positive.sum() * flow_time, 1e-300)
         first = first or fom
 
         def ij(g):
             return f"({int(pk.layer_of[g])}, {int(pk.column_of[g])})"
         print(f"{name:<40} {v.rhat_max:8.4f} {ij(v.rhat_worst):>9} {v.ess_bulk_min:8.1f} {ij(v.ess_worst):>9} "
-              f"{1e6 * cpu / (CHAINS * SWEEPS):9.0f} {fom:6.2f} {fom / first:8.2f}", flush=True)
+              f"{1e6 * cpu / (CHAINS * SWEEPS):9.0f} {fom:6.2f} {fom / first:8.2f} {reflections:11.3f}", flush=True)
     return 0
 
 

@@ -227,11 +227,13 @@ def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
 def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_once_each(tmp_path):
     from hexresponse.samplers import load_setup, prepare, save_setup
     from hexresponse.samplers.directions import (
+        FLOW_FRAME_SCALES,
         FLOW_RATES,
         FRICTION_PRESSURE_RATES,
         FRICTION_RATES,
         NO_FLOW,
         ONCE_EACH_RATES,
+        UNSCALED_FRAME,
         WALL_FLOW,
         WALL_RATES,
     )
@@ -241,6 +243,12 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
     # frictionless: the flow moves along V and strip modes, the chords along the local ones
     assert d.rates == FLOW_RATES and d.flow == WALL_FLOW and d.n_v > 0 and d.n_strip > 0
     assert d.frame_rows == d.n_wheels + d.n_patch + d.n_v + d.n_strip
+    # the flow's frame lengthens the V and strip rows; each row's scale is its group's
+    assert d.frame_scales == FLOW_FRAME_SCALES
+    scale = d.frame_row_scale()
+    assert scale.shape == (d.frame_rows,) and scale[0] == 1.0
+    assert (scale[d.n_wheels + d.n_patch:d.n_wheels + d.n_patch + d.n_v] == FLOW_FRAME_SCALES[2]).all()
+    assert (scale[d.frame_rows - d.n_strip:] == FLOW_FRAME_SCALES[3]).all()
     start, moves = d.groups()
     assert list(np.diff(start)) == d.sizes
     assert list(moves) == [int(np.ceil(n * r)) for n, r in zip(d.sizes, FLOW_RATES)]
@@ -259,11 +267,13 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
     # a setup written before rates (or the flow) were stored moved every direction once per sweep
     save_setup(setup, tmp_path / "setup.npz")
     with np.load(tmp_path / "setup.npz") as z:
-        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k not in ("rates", "flow")})
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k not in ("rates", "flow", "frame_scales")})
     assert load_setup(case, tmp_path / "setup.npz").directions.rates == FLOW_RATES
     assert load_setup(case, tmp_path / "setup.npz").directions.flow == WALL_FLOW
+    assert load_setup(case, tmp_path / "setup.npz").directions.frame_scales == FLOW_FRAME_SCALES
     assert load_setup(case, tmp_path / "old.npz").directions.rates == ONCE_EACH_RATES
     assert load_setup(case, tmp_path / "old.npz").directions.flow == NO_FLOW
+    assert load_setup(case, tmp_path / "old.npz").directions.frame_scales == UNSCALED_FRAME
 
 
 def _frame_and_state(case):
@@ -274,9 +284,9 @@ def _frame_and_state(case):
     setup = prepare(case, "hitandrun")
     d = setup.directions
     pos = np.flatnonzero(setup.hull.positive)
-    fr = frame(d.indptr, d.indices, d.values, d.frame_rows, len(pos))
+    fr = frame(d.indptr, d.indices, d.values, d.frame_rows, len(pos), d.frame_row_scale())
     D = sp.csr_matrix((d.values, d.indices, d.indptr), shape=(d.n_directions, len(pos)))[:d.frame_rows].toarray()
-    return setup, pos, fr, D
+    return setup, pos, fr, d.frame_row_scale()[:, None] * D
 
 
 def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velocity_is_reversed():

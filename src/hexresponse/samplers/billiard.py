@@ -15,6 +15,10 @@ The frame is overcomplete (more rows than the null space has dimensions); c then
 freely along the kernel of D^T, which no constraint and no reflection sees, and what f
 sees is a billiard on a bounded polytope, the linear image of the force polytope.
 
+Any frame of self-stresses will do, so the rows need not have length 1: a row's length sets how
+fast its mode moves for the same |u|. The V rows are doubled and the strip rows tripled
+(`directions.FLOW_FRAME_SCALES`), which speeds the collective modes that limit the chains.
+
 Why it is exact: the flow for a fixed time keeps the volume of (c, u) and |u|, so it keeps the
 product of the uniform measure on the polytope and the standard normal in u. The velocity is
 refreshed partially before each run, u -> rho u + sqrt(1 - rho^2) xi (xi standard normal),
@@ -32,11 +36,12 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
-# Reflections per contact per unit flow time: 0.41 at N = 20, 30 and 40 under pressure with the
-# default frame. Each reflection scans and moves every variable, a streaming pass that costs
-# about 0.4 of a chord move's update per variable (2.5-3 against 6.6-8 ns, docs/performance.md).
-# Together they give the flow's share of a sweep's work, in chord updates.
-REFLECTIONS_PER_CONTACT = 0.41
+# Reflections per contact per unit flow time: 0.45 at N = 20, 30 and 40 under pressure with the
+# default frame (0.41 with every row of length 1). Each reflection scans and moves every
+# variable, a streaming pass that costs about 0.4 of a chord move's update per variable (2.5-3
+# against 6.6-8 ns, docs/performance.md). Together they give the flow's share of a sweep's
+# work, in chord updates.
+REFLECTIONS_PER_CONTACT = 0.45
 SCAN_COST = 0.4
 
 
@@ -51,9 +56,13 @@ class Frame(NamedTuple):
     col_value: np.ndarray   # (nnz,) float64
 
 
-def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: int, n_vars: int) -> Frame:
-    """The first n_rows directions of a CSR direction set over n_vars reduced variables."""
+def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: int, n_vars: int,
+          row_scale: np.ndarray | None = None) -> Frame:
+    """The first n_rows directions of a CSR direction set over n_vars reduced variables, each
+    times its row_scale (n_rows,) if given."""
     rows = sp.csr_matrix((values, indices, indptr), shape=(len(indptr) - 1, n_vars))[:n_rows].tocsr()
+    if row_scale is not None:
+        rows = (sp.diags(np.asarray(row_scale, float)) @ rows).tocsr()
     rows.sort_indices()
     cols = rows.tocsc()
     cols.sort_indices()

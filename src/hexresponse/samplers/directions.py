@@ -21,9 +21,9 @@ zero on every force that vanishes in every state. Five kinds, in the order a swe
 Wheels, patches and the complement span the null space, which makes the sampler exact;
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
 (`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
-mixing, `billiard`; with friction `FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES` under
-pressure, and no flow). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored
-by `setups`.
+mixing, `billiard`, its rows lengthened by kind, `FLOW_FRAME_SCALES`; with friction
+`FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES` under pressure, and no flow). Built
+once per packing (about 7 s at N = 40, 46 s at N = 80) and stored by `setups`.
 """
 from __future__ import annotations
 
@@ -322,6 +322,13 @@ NO_FLOW = (0.0, 0.0)
 # pressure about 6-7x the worst grain's ESS per CPU second of WALL_RATES (docs/performance.md).
 FLOW_RATES = (1.0, 1.0, 0.0, 0.0, 1.0 / BOUNDARY_FRACTION)
 WALL_FLOW = (0.1, 0.99)
+# The length of each kind's rows in the flow's frame (wheels, patches, V, strips). Any frame of
+# self-stresses keeps the flow exact, and a longer row moves its mode faster: the long V and strip
+# rows carry the collective modes that limit the chains (chords do not see a row's length). V x2
+# and strips x3: 1.4x the worst grain's ESS per sweep at N = 20, 30 and 40 under pressure, for
+# 1.16-1.3x the CPU (docs/performance.md).
+UNSCALED_FRAME = (1.0, 1.0, 1.0, 1.0)
+FLOW_FRAME_SCALES = (1.0, 1.0, 2.0, 3.0)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
 # trade is the slow mode there (benchmarks/bench_friction.py).
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
@@ -387,11 +394,16 @@ class DirectionSet:
     n_strip: int = 0
     rates: tuple[float, ...] = ONCE_EACH_RATES  # moves per direction per sweep, by group (as `sizes`)
     flow: tuple[float, float] = NO_FLOW  # billiard flow per sweep over the frame (`frame_rows`): time, persistence
+    frame_scales: tuple[float, ...] = UNSCALED_FRAME  # each frame group's row length in the flow
 
     @property
     def frame_rows(self) -> int:
         """The billiard's frame: every group but the dense complement (local reflections)."""
         return self.n_wheels + self.n_patch + self.n_v + self.n_strip
+
+    def frame_row_scale(self) -> np.ndarray:
+        """(frame_rows,) the length of each frame row in the flow, by group (`frame_scales`)."""
+        return np.repeat(np.asarray(self.frame_scales, float), self.sizes[:4])
 
     @property
     def sizes(self) -> list[int]:
@@ -424,7 +436,8 @@ def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
 
 def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
                   with_strip_modes: bool = True, rates: tuple[float, ...] = FLOW_RATES,
-                  flow: tuple[float, float] = WALL_FLOW) -> DirectionSet:
+                  flow: tuple[float, float] = WALL_FLOW,
+                  frame_scales: tuple[float, ...] = FLOW_FRAME_SCALES) -> DirectionSet:
     """Wheels, patch modes, V modes, wall strip modes and the dense complement; without patch
     modes the complement is the whole dense boundary basis (the `hitandrun-local` variant)."""
     system = hull.system
@@ -446,7 +459,8 @@ def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool 
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), int(wheels.shape[0]), int(patches.shape[0]),
-                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]), tuple(rates), tuple(flow))
+                        int(v.shape[0]), int(n_boundary), int(strips.shape[0]), tuple(rates), tuple(flow),
+                        tuple(frame_scales))
 
 
 FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 variables, 6 self-stresses in the bulk

@@ -132,7 +132,7 @@ class HitAndRunEngine:
         flow_time, persistence = directions.flow
         if flow_time > 0 and directions.frame_rows:
             fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
-                       len(self.f))
+                       len(self.f), directions.frame_row_scale())
             self.flow = (fr, np.zeros(directions.frame_rows), np.zeros(len(self.f)), float(flow_time),
                          float(persistence))
             self.work_per_sweep += flow_work(fr, flow_time)
@@ -168,4 +168,5 @@ class HitAndRunEngine:
         return {"n_wheels": d.n_wheels, "n_patch_modes": d.n_patch, "n_v_modes": d.n_v,
                 "n_strip_modes": d.n_strip, "n_complement_modes": d.n_boundary,
                 "flow_time": float(d.flow[0]), "flow_persistence": float(d.flow[1]),
+                "flow_frame_scales": [float(x) for x in d.frame_scales],
                 "flow_reflections": int(self.counts[2])}

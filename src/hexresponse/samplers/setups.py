@@ -11,9 +11,11 @@ from ..feasibility import Hull, analyse
 from ..io import atomic_file
 from .base import SamplerError
 from .directions import (
+    FLOW_FRAME_SCALES,
     FLOW_RATES,
     NO_FLOW,
     ONCE_EACH_RATES,
+    UNSCALED_FRAME,
     WALL_FLOW,
     DirectionSet,
     direction_set,
@@ -32,8 +34,9 @@ class Setup:
 def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     """The setup of `case` for `sampler`. `options` choose the hit-and-run directions (rates, the
     moves per direction per sweep by group; without friction flow, the billiard's time per sweep
-    and persistence, and with_v_modes, with_local_modes and with_strip_modes; with friction
-    with_global_modes and with_exchange_modes): the benchmarks use them to measure each kind's gain."""
+    and persistence, frame_scales, the length of each kind's rows in its frame, and
+    with_v_modes, with_local_modes and with_strip_modes; with friction with_global_modes and
+    with_exchange_modes): the benchmarks use them to measure each kind's gain."""
     hull = analyse(case.system)
     directions = None
     options = options or {}
@@ -44,7 +47,7 @@ def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
     elif sampler == "hitandrun":
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", FLOW_RATES),
-                                   options.get("flow", WALL_FLOW))
+                                   options.get("flow", WALL_FLOW), options.get("frame_scales", FLOW_FRAME_SCALES))
     return Setup(hull, directions)
 
 
@@ -55,7 +58,7 @@ def save_setup(setup: Setup, path) -> None:
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
                       groups=np.array([d.n_wheels, d.n_patch, d.n_v, d.n_boundary, d.n_strip]),
-                      rates=np.array(d.rates), flow=np.array(d.flow))
+                      rates=np.array(d.rates), flow=np.array(d.flow), frame_scales=np.array(d.frame_scales))
     with atomic_file(path, suffix=".npz") as tmp:
         np.savez(tmp, **arrays)
 
@@ -68,7 +71,9 @@ def load_setup(case: Case, path) -> Setup:
         if "groups" in z:
             rates = tuple(map(float, z["rates"])) if "rates" in z else ONCE_EACH_RATES  # older setups moved each once
             flow = tuple(map(float, z["flow"])) if "flow" in z else NO_FLOW
-            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]), rates, flow)
+            scales = tuple(map(float, z["frame_scales"])) if "frame_scales" in z else UNSCALED_FRAME
+            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]), rates, flow,
+                                      scales)
     if hull.positive.shape != (case.system.n_vars,):
         raise SamplerError(f"{case.describe()}: the setup file {path} belongs to another packing")
     return Setup(hull, directions)
