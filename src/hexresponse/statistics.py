@@ -54,20 +54,31 @@ def _z_scale(x: np.ndarray) -> np.ndarray:
 
 def _average_ranks(x: np.ndarray) -> np.ndarray:
     """Ranks 1..n of each column of x (n, k), ties sharing their mean rank (scipy's
-    rankdata(x, axis=0, method="average"))."""
-    n = x.shape[0]
-    order = np.argsort(x, axis=0, kind="stable")
-    ordered = np.take_along_axis(x, order, axis=0)
-    position = np.broadcast_to(np.arange(n)[:, None], x.shape)
-    starts = np.ones(x.shape, dtype=bool)
-    starts[1:] = ordered[1:] != ordered[:-1]
-    ends = np.ones(x.shape, dtype=bool)
-    ends[:-1] = starts[1:]
-    first = np.maximum.accumulate(np.where(starts, position, 0), axis=0)
-    last = np.minimum.accumulate(np.where(ends, position, n - 1)[::-1], axis=0)[::-1]
-    ranks = np.empty(x.shape)
-    np.put_along_axis(ranks, order, (first + last) / 2.0 + 1.0, axis=0)
-    return ranks
+    rankdata(x, axis=0, method="average")). Columns are ranked as contiguous rows: the
+    diagnostics spend most of their time here."""
+    rows = np.ascontiguousarray(np.asarray(x, dtype=float).T)
+    ranks = np.empty_like(rows)
+    _rank_rows(rows, ranks)
+    return np.ascontiguousarray(ranks.T)  # the layout sets numpy's summation order downstream
+
+
+@numba.njit(cache=True)
+def _rank_rows(rows, ranks):
+    """ranks (k, n) of each row of rows (k, n), ties sharing their mean rank (a stable sort,
+    then one pass over each run of equal values)."""
+    k, n = rows.shape
+    for c in range(k):
+        row = rows[c]
+        order = np.argsort(row, kind="mergesort")
+        i = 0
+        while i < n:
+            j = i
+            while j + 1 < n and row[order[j + 1]] == row[order[i]]:
+                j += 1
+            rank = (i + j) / 2.0 + 1.0
+            for q in range(i, j + 1):
+                ranks[c, order[q]] = rank
+            i = j + 1
 
 
 def _rhat_classic(x: np.ndarray) -> np.ndarray:
@@ -144,13 +155,32 @@ def _as_columns(draws) -> np.ndarray:
     return draws.reshape(draws.shape[0], draws.shape[1], -1)
 
 
+def _rank_rhat(split: np.ndarray, z_split: np.ndarray) -> np.ndarray:
+    """max(bulk, tail) R-hat of split chains, given their normal scores z_split."""
+    bulk = _rhat_classic(z_split)
+    tail = _rhat_classic(_z_scale(np.abs(split - np.median(split, axis=(0, 1)))))
+    return np.fmax(bulk, tail)
+
+
+def _ess_tail(x: np.ndarray) -> np.ndarray:
+    """The smaller ESS of the 5% and 95% quantile indicators of x (chains, draws, k)."""
+    lo, hi = np.quantile(x.reshape(-1, x.shape[2]), [0.05, 0.95], axis=0)
+    return np.fmin(_ess(_split_chains((x <= lo).astype(float))), _ess(_split_chains((x <= hi).astype(float))))
+
+
+def _diagnostics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(R-hat, bulk ESS, tail ESS) of every column of x (chains, draws, k): the three public
+    diagnostics, with the split chains' normal scores computed once for R-hat and bulk ESS."""
+    split = _split_chains(x)
+    z_split = _z_scale(split)
+    return _rank_rhat(split, z_split), _ess(z_split), _ess_tail(x)
+
+
 # --- public diagnostics: draws shaped (chains, draws) or (chains, draws, k) ----------------
 def rhat(draws) -> np.ndarray:
     """Rank-normalised split R-hat, max(bulk, tail), per column."""
     split = _split_chains(_as_columns(draws))
-    bulk = _rhat_classic(_z_scale(split))
-    tail = _rhat_classic(_z_scale(np.abs(split - np.median(split, axis=(0, 1)))))
-    return np.fmax(bulk, tail)
+    return _rank_rhat(split, _z_scale(split))
 
 
 def ess_bulk(draws) -> np.ndarray:
@@ -160,9 +190,7 @@ def ess_bulk(draws) -> np.ndarray:
 
 def ess_tail(draws) -> np.ndarray:
     """Tail ESS: the smaller ESS of the 5% and 95% quantile indicators, per column."""
-    x = _as_columns(draws)
-    lo, hi = np.quantile(x.reshape(-1, x.shape[2]), [0.05, 0.95], axis=0)
-    return np.fmin(_ess(_split_chains((x <= lo).astype(float))), _ess(_split_chains((x <= hi).astype(float))))
+    return _ess_tail(_as_columns(draws))
 
 
 def split_rhat(draws) -> np.ndarray:
@@ -269,10 +297,10 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
         grains = np.flatnonzero(informative)
         for block in np.array_split(grains, max(1, -(-grains.size // DIAGNOSTIC_CHUNK))):
             if block.size:
-                series = batch_means[:, :, block]
-                diagnostics["rhat"][block] = rhat(series)
-                diagnostics["ess_bulk"][block] = ess_bulk(series)
-                diagnostics["ess_tail"][block] = ess_tail(series)
+                r, bulk, tail = _diagnostics(batch_means[:, :, block])
+                diagnostics["rhat"][block] = r
+                diagnostics["ess_bulk"][block] = bulk
+                diagnostics["ess_tail"][block] = tail
     return ChainSummary(mean, err, err_within, err_between, diagnostics["rhat"], ess_sweeps,
                         diagnostics["ess_bulk"], diagnostics["ess_tail"], tau, informative)
 
