@@ -8,7 +8,8 @@ wall's slow mode, and at large F/p the apex's. 4 chains burn in for 4000 sweeps 
 starts (once, shared); then each variant continues them for `sweeps` (default 16 384) in 1024
 batches, one variant after the other in this run, on the same seeds. Prints the largest
 rank-normalised R-hat and the smallest bulk ESS over every grain, where they sit, the CPU per
-sweep and the figure of merit: the worst grain's bulk ESS per CPU second.
+sweep, the figure of merit (the worst grain's bulk ESS per CPU second) and its ratio to the first
+variant's, and the flow's reflections per contact per unit flow time.
 """
 from __future__ import annotations
 

@@ -402,8 +402,9 @@ class DirectionSet:
         return self.n_wheels + self.n_patch + self.n_v + self.n_strip
 
     def frame_row_scale(self) -> np.ndarray:
-        """(frame_rows,) the length of each frame row in the flow, by group (`frame_scales`)."""
-        return np.repeat(np.asarray(self.frame_scales, float), self.sizes[:4])
+        """(frame_rows,) the length of each frame row in the flow, by group (`frame_scales`);
+        the frame is the first `frame_rows` directions."""
+        return np.repeat(np.asarray(self.frame_scales, float), self.sizes[:4])[:self.frame_rows]
 
     @property
     def sizes(self) -> list[int]:
