@@ -1,0 +1,63 @@
+"""How well the first planning round predicts the production chains' ESS, per packing.
+
+Run by hand, on the results of a finished run:
+    .venv/bin/python benchmarks/audit_plans.py [results]
+For every packing with pilots and production chains, the ESS each grain is predicted to have at
+the production length (from the pilots' second halves, as `response.plan_sweeps` takes it:
+var(W) / err^2 with err the larger of the within- and between-chain errors, scaled by the
+sweeps; and with the within-chain error alone), against what the production chains measured:
+their bulk ESS and var(W) / err^2. Each as the smallest, the 1st percentile and the median
+over the grains that fluctuate in both. The plans set the chains' length from the smallest.
+"""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from hexresponse.case import Case
+from hexresponse.statistics import summarise
+
+
+def _summary(datasets, packing, second_half: bool):
+    batches = [packing.from_grid(ds["W_batch"].values) for ds in datasets]
+    if second_half:
+        batches = [b[b.shape[0] // 2:] for b in batches]
+    W_var = np.stack([packing.from_grid(ds["W_var"].values) for ds in datasets])
+    return summarise(np.stack(batches), W_var, int(datasets[0].attrs["batch_size"])), batches[0].shape[0], W_var
+
+
+def _quantiles(values) -> str:
+    return " / ".join(f"{q:.0f}" for q in (np.nanmin(values), np.nanpercentile(values, 1), np.nanmedian(values)))
+
+
+def main(results: Path) -> int:
+    print("| packing | pilot sweeps used | production sweeps | predicted, max(within, between) | predicted, within "
+          "| measured bulk ESS | measured var/err^2 |")
+    print("|---|---|---|---|---|---|---|")
+    for folder in sorted((results / "chains").iterdir()):
+        pilots = sorted(folder.glob("pilot*.nc"))
+        chains = sorted(folder.glob("chain*.nc"))
+        if not (pilots and chains):
+            continue
+        pilot_sets = [xr.load_dataset(p) for p in pilots]
+        chain_sets = [xr.load_dataset(c) for c in chains]
+        packing = Case.from_attrs(chain_sets[0].attrs).packing
+        pilot, pilot_batches, pilot_var = _summary(pilot_sets, packing, True)
+        production, _, _ = _summary(chain_sets, packing, False)
+        n_pilot = pilot_batches * int(pilot_sets[0].attrs["batch_size"])
+        n_production = int(chain_sets[0].attrs["sweeps"])
+        both = pilot.informative & production.informative
+        scale = n_production / n_pilot
+        with np.errstate(divide="ignore", invalid="ignore"):
+            within = pilot_var.mean(axis=0) / pilot.err_within ** 2
+        print(f"| {folder.name} | {n_pilot} | {n_production} | {_quantiles(pilot.ess[both] * scale)} | "
+              f"{_quantiles(within[both] * scale)} | {_quantiles(production.ess_bulk[both])} | "
+              f"{_quantiles(production.ess[both])} |", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(Path(sys.argv[1] if len(sys.argv) > 1 else "results")))
