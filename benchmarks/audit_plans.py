@@ -18,15 +18,7 @@ import numpy as np
 import xarray as xr
 
 from hexresponse.case import Case
-from hexresponse.statistics import summarise
-
-
-def _summary(datasets, packing, second_half: bool):
-    batches = [packing.from_grid(ds["W_batch"].values) for ds in datasets]
-    if second_half:
-        batches = [b[b.shape[0] // 2:] for b in batches]
-    W_var = np.stack([packing.from_grid(ds["W_var"].values) for ds in datasets])
-    return summarise(np.stack(batches), W_var, int(datasets[0].attrs["batch_size"])), batches[0].shape[0], W_var
+from hexresponse.response import chain_summary, pilot_summary
 
 
 def _quantiles(values) -> str:
@@ -44,15 +36,14 @@ def main(results: Path) -> int:
             continue
         pilot_sets = [xr.load_dataset(p) for p in pilots]
         chain_sets = [xr.load_dataset(c) for c in chains]
-        packing = Case.from_attrs(chain_sets[0].attrs).packing
-        pilot, pilot_batches, pilot_var = _summary(pilot_sets, packing, True)
-        production, _, _ = _summary(chain_sets, packing, False)
-        n_pilot = pilot_batches * int(pilot_sets[0].attrs["batch_size"])
+        case = Case.from_attrs(chain_sets[0].attrs)
+        pilot, n_pilot = pilot_summary(case, pilot_sets)
+        production = chain_summary(chain_sets, case)
         n_production = int(chain_sets[0].attrs["sweeps"])
         both = pilot.informative & production.informative
         scale = n_production / n_pilot
         with np.errstate(divide="ignore", invalid="ignore"):
-            within = pilot_var.mean(axis=0) / pilot.err_within ** 2
+            within = pilot.ess * (pilot.err / pilot.err_within) ** 2  # var(W) / err_within^2
         print(f"| {folder.name} | {n_pilot} | {n_production} | {_quantiles(pilot.ess[both] * scale)} | "
               f"{_quantiles(within[both] * scale)} | {_quantiles(production.ess_bulk[both])} | "
               f"{_quantiles(production.ess[both])} |", flush=True)

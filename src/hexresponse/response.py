@@ -20,7 +20,16 @@ from .exact import exact_response
 from .forces import FORCE_BIN_WIDTH, FORCE_BINS, FORCE_CLASSES
 from .io import provenance, response_dataset
 from .samplers import ChainResult, run_chain
-from .statistics import ESS_LIMIT, RHAT_LIMIT, RHAT_PASS, Convergence, converged, summarise, sweeps_for_rhat
+from .statistics import (
+    ESS_LIMIT,
+    RHAT_LIMIT,
+    RHAT_PASS,
+    ChainSummary,
+    Convergence,
+    converged,
+    summarise,
+    sweeps_for_rhat,
+)
 
 
 class NotConvergedWarning(UserWarning):
@@ -133,6 +142,16 @@ def sweep_cap(chain: xr.Dataset, max_sweeps: int, max_work: float | None) -> int
     return int(min(max_sweeps, max_work / max(int(chain.attrs.get("work_per_sweep", 1)), 1)))
 
 
+def pilot_summary(case: Case, pilots: list[xr.Dataset]) -> tuple[ChainSummary, int]:
+    """The summary of the pilots' second halves (the first is burn-in), and the sweeps per chain
+    it holds: what the first planning round reads."""
+    pk = case.packing
+    half = [pk.from_grid(ds["W_batch"].values)[ds.sizes["batch"] // 2:] for ds in pilots]
+    batch_size = int(pilots[0].attrs["batch_size"])
+    s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
+    return s, half[0].shape[0] * batch_size
+
+
 def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
                 min_sweeps: int, max_sweeps: int, batches: int, ess_wanted: float | None = None,
                 max_work: float | None = None) -> dict:
@@ -147,11 +166,7 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     multiple of batches, within [min_sweeps, max_sweeps]), the sweeps needed, and whether the
     cap binds.
     """
-    pk = case.packing
-    half = [pk.from_grid(ds["W_batch"].values)[ds.sizes["batch"] // 2:] for ds in pilots]
-    batch_size = int(pilots[0].attrs["batch_size"])
-    s = summarise(np.stack(half), np.stack([pk.from_grid(ds["W_var"].values) for ds in pilots]), batch_size)
-    n_pilot = half[0].shape[0] * batch_size
+    s, n_pilot = pilot_summary(case, pilots)
     need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches)
     cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
     sweeps = int(min(max(need, min_sweeps), cap))
@@ -165,7 +180,7 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
     """Second planning round, from the production chains: extra sweeps per chain (a multiple
     of their batch size, so the extension's batches join theirs) when they missed the error
     target, R-hat or the ESS target; 0 when they met all. The total stays within max_sweeps."""
-    s = _stack(chains, case)
+    s = chain_summary(chains, case)
     done = int(chains[0].attrs["sweeps"])
     batch_size = int(chains[0].attrs["batch_size"])
     verdict = converged(s)
@@ -223,7 +238,8 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None,
     return joined
 
 
-def _stack(chains: list[xr.Dataset], case: Case):
+def chain_summary(chains: list[xr.Dataset], case: Case) -> ChainSummary:
+    """The summary of a packing's chains (one batch size for all)."""
     pk = case.packing
     batch_means = np.stack([pk.from_grid(ds["W_batch"].values) for ds in chains])
     W_var = np.stack([pk.from_grid(ds["W_var"].values) for ds in chains])
@@ -278,13 +294,13 @@ def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset
                  config: dict | None = None, warn=True, target: PrecisionTarget | None = None,
                  history: str | None = None) -> xr.Dataset:
     """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
-    s = _stack(loaded, case)
+    s = chain_summary(loaded, case)
     n = case.packing.n_grains
     verdicts = {"loaded": converged(s)}
     if case.p2 > 0:
         if not unloaded:
             raise ValueError(f"{case.describe()}: p2 > 0 needs the unloaded (F = 0) chains")
-        s0 = _stack(unloaded, case.unloaded())
+        s0 = chain_summary(unloaded, case.unloaded())
         W0, W0_err = s0.mean, s0.err
         verdicts["baseline"] = converged(s0)
     else:
