@@ -313,6 +313,49 @@ def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velo
     assert np.allclose(f, start, atol=1e-8)
 
 
+def _plain_flow(f, fr, u, w, time):
+    """The flow as first written: every contact's hitting time by division, in order."""
+    reflections = 0
+    while True:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = np.where(w < 0.0, -np.maximum(f, 0.0) / w, np.inf)
+        k_hit = int(np.argmin(t))
+        t_hit = t[k_hit]
+        if t_hit >= time:
+            f += time * w
+            return reflections
+        f += t_hit * w
+        f[k_hit] = 0.0
+        time -= t_hit
+        reflections += 1
+        rows = fr.col_row[fr.col_ptr[k_hit]:fr.col_ptr[k_hit + 1]]
+        column = fr.col_value[fr.col_ptr[k_hit]:fr.col_ptr[k_hit + 1]]
+        along = norm2 = 0.0
+        for i, value in zip(rows, column):  # summed in the kernel's order, for the same rounding
+            along += value * u[i]
+            norm2 += value * value
+        for i, value in zip(rows, column):
+            du = 2.0 * along / norm2 * value
+            u[i] -= du
+            span = slice(fr.row_ptr[i], fr.row_ptr[i + 1])
+            w[fr.row_var[span]] -= du * fr.row_value[span]
+
+
+def test_the_blocked_search_of_the_flow_hits_the_same_contacts_as_a_plain_scan():
+    """The kernel skips blocks of contacts that cannot reach zero first; over more than 100
+    reflections and several blocks (the last one partial) it must end on the same forces, to
+    the bit, as a scan of every contact's hitting time."""
+    from hexresponse.samplers.billiard import SCAN_BLOCK, _flow
+    case = Case.build(12, 1.0, 1.0, 5.0)
+    setup, pos, fr, D = _frame_and_state(case)
+    assert len(pos) > 3 * SCAN_BLOCK and len(pos) % SCAN_BLOCK
+    u = np.random.default_rng(5).standard_normal(D.shape[0])
+    states = [(setup.hull.interior[pos].copy(), u.copy(), D.T @ u) for _ in range(2)]
+    reflections = [kernel(f, fr, u, w, 0.5) for kernel, (f, u, w) in zip((_flow, _plain_flow), states)]
+    assert reflections[0] == reflections[1] > 100
+    assert all(np.array_equal(a, b) for a, b in zip(states[0], states[1]))
+
+
 @pytest.mark.parametrize("wall,N,P,p1,p2,F", [("rigid", 2, 5, 1.0, 1.0, 3.0), ("piston", 3, 5, 1.0, 1.0, 1.0),
                                               ("rigid", 3, 7, 1.0, 0.0, 3.0), ("piston", 3, 7, 2.0, 0.0, 1.0)])
 def test_the_billiard_flow_alone_samples_the_exact_centroid(wall, N, P, p1, p2, F):

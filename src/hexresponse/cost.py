@@ -30,9 +30,9 @@ SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made
 # 1.2 ms at N = 20, 3.2 ms at N = 40, 18.7 ms at N = 80)
 SWEEP_SECONDS = {"metropolis": (0.0, 1.0e-9, 3.6), "hitandrun": (5e-4, 1.8e-7, 2.7)}
 # frictionless hit-and-run adds its billiard flow: ~0.45 x 0.1 x 3n reflections per sweep, each a
-# pass over the ~3n forces and a local update, so ~4.5e-9 N^4 s (measured 14.4 ms a sweep in all at
-# N = 40, 2-3 ms of it the chords)
-FLOW_SWEEP_SECONDS = (0.0, 4.5e-9, 4.0)
+# pass over the ~3n forces and a local update, so ~3.3e-9 N^4 s (measured 8.5 ms a sweep at N = 40,
+# 440 reflections of 19.4 us, `benchmarks/bench_flow.py`; the chords add 1.5 ms)
+FLOW_SWEEP_SECONDS = (0.0, 3.3e-9, 4.0)
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
 # its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
 # ~3N vectors), measured 7.0 s at N = 40 and 46 s at N = 80

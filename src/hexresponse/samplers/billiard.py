@@ -37,12 +37,13 @@ import numpy as np
 import scipy.sparse as sp
 
 # Reflections per contact per unit flow time: 0.45 at N = 20, 30 and 40 under pressure with the
-# default frame (0.41 with every row of length 1). Each reflection scans and moves every
-# variable, a streaming pass that costs about 0.4 of a chord move's update per variable (2.5-3
-# against 6.6-8 ns, docs/performance.md). Together they give the flow's share of a sweep's
-# work, in chord updates.
+# default frame (0.41 with every row of length 1). Each reflection searches and moves every
+# variable and updates the rows that hold the contact: at N = 30 and 40 about 0.3 of a chord
+# move's update per variable in all (2.0-2.4 against 6.6-8 ns, docs/performance.md). Together
+# they give the flow's share of a sweep's work, in chord updates.
 REFLECTIONS_PER_CONTACT = 0.45
-SCAN_COST = 0.4
+SCAN_COST = 0.3
+SCAN_BLOCK = 256  # contacts per block of the search for the next contact to reach zero
 
 
 class Frame(NamedTuple):
@@ -100,12 +101,25 @@ def _flow(f, fr, u, w, time):
     while True:
         t_hit = np.inf
         k_hit = -1
-        for k in range(n_vars):
-            if w[k] < 0.0:
-                t = -max(f[k], 0.0) / w[k]
-                if t < t_hit:
-                    t_hit = t
-                    k_hit = k
+        # Contact k can come first only if f_k + w_k bound < 0, with bound a hair above t_hit so
+        # that rounding never drops one. That test is branch-free over a block (it vectorises);
+        # only a block that holds such a contact is searched, by the same division as always, in
+        # the same order, so the hit is the same contact to the bit.
+        bound = np.inf
+        for start in range(0, n_vars, SCAN_BLOCK):
+            stop = min(start + SCAN_BLOCK, n_vars)
+            candidate = False
+            for k in range(start, stop):
+                candidate |= f[k] + w[k] * bound < 0.0
+            if not candidate:
+                continue
+            for k in range(start, stop):
+                if w[k] < 0.0:
+                    t = -max(f[k], 0.0) / w[k]
+                    if t < t_hit:
+                        t_hit = t
+                        k_hit = k
+                        bound = t_hit * (1.0 + 1e-12)
         if t_hit >= time:
             for k in range(n_vars):
                 f[k] += time * w[k]

@@ -68,6 +68,8 @@ def _chord_move(d, f, moves):
     return hi - lo
 
 
+# numba's cache checks this file only: a change to the billiard's kernels, which this one calls,
+# is compiled in only when this file changes too (or its __pycache__ is cleared).
 @numba.njit(cache=True)
 def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow):
     """n_sweeps sweeps of f (n_reduced,) in place. counts (3,): [moves with a chord, moves without,
