@@ -6,7 +6,7 @@
 # on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
 # long, and a second round extends the chains of a packing that still misses a target.
 # The preset picks the targets:
-#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 400, capped at 1.2e10 updates per chain
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 400, capped at 9.6e9 updates per chain
 #   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values
 results_dir: results
 preset: quick
@@ -15,14 +15,14 @@ sampling:
   sampler: auto        # metropolis for p2 = 0 (rigid wall), hitandrun otherwise
   chains: 4
   sweeps: 2048         # the shortest production chain
-  burn_in: 1500        # the pilot
+  burn_in: 1024        # the pilot: half burn-in, half the data the plan reads
   batches: 1024       # batch means stored per chain: enough for R-hat over thousands of grains
   seed: 2026
   target_abs_err: null # set by the preset (or here, or per case)
   max_sweeps: 200000
 
 presets:
-  quick: {target_abs_err: 0.01, target_ess: 400, max_work: 1.2e+10}
+  quick: {target_abs_err: 0.01, target_ess: 400, max_work: 9.6e+9}
   paper: {target_abs_err: 0.005, target_rel_err: 0.03, target_ess: 400, max_sweeps: 400000}
 
 cases:
