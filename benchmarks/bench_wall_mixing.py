@@ -93,7 +93,10 @@ VARIANTS = {"every direction once": _variant(ONCE_EACH_RATES, NO_FLOW),
             "strips x3 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 1, 3)),
             "V x2, strips x3 in the flow (default)": _variant(FLOW_RATES, WALL_FLOW, 4, FLOW_FRAME_SCALES),
             "wheels and patches x1/2 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 1, 1)),
-            "wheels and patches x1/2, V x2, strips x3": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3))}
+            "wheels and patches x1/2, V x2, strips x3": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3)),
+            "V x3, strips x4 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 3, 4)),
+            "V x2, strips x5 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 2, 5)),
+            "V x4, strips x6 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 4, 6))}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None
