@@ -206,3 +206,33 @@ def test_a_second_round_without_extension_still_reports_its_estimate_and_cap(tmp
     with pytest.warns(NotConvergedWarning):
         first = merge_chains(case, chain_files_joined(paths, []))
     assert int(first.attrs["sweeps_needed"]) == 3000 and int(first.attrs["cap_hit"]) == 0
+
+
+@pytest.mark.filterwarnings("ignore::hexresponse.response.NotConvergedWarning")
+def test_the_merge_reuses_a_stored_summary_of_the_same_chains_and_only_of_them(tmp_path):
+    """The second round stores the production chains' summary; the merge must give the same
+    dataset from it as from the chains, read it only for the very chains it names (an extension
+    adds sweeps), and really read it (a tampered summary shows)."""
+    from hexresponse.io import write_atomic
+    from hexresponse.response import chain_summary, summary_dataset
+    case = Case.build(3, 1.0, 1.0, 2.0, P=5)
+    loaded = [sample_chain(case, "hitandrun", 64, 0, 32, 1, c) for c in range(4)]
+    unloaded = [sample_chain(case.unloaded(), "hitandrun", 64, 0, 32, 1, c) for c in range(4)]
+    stored = []
+    for name, chains, packing in (("loaded", loaded, case), ("unloaded", unloaded, case.unloaded())):
+        write_atomic(summary_dataset(chain_summary(chains, packing), chains), tmp_path / f"{name}.nc")
+        stored.append(xr.load_dataset(tmp_path / f"{name}.nc"))
+    fresh = merge_chains(case, loaded, unloaded, history="test")
+    reused = merge_chains(case, loaded, unloaded, history="test", summaries=tuple(stored))
+    for name in fresh.data_vars:
+        assert np.array_equal(fresh[name].values, reused[name].values, equal_nan=True), name
+    assert fresh.attrs["rhat_max"] == reused.attrs["rhat_max"]
+    # other chains (more sweeps, as a chain joined with its extension) are summarised afresh
+    longer = [sample_chain(case, "hitandrun", 96, 0, 32, 1, c) for c in range(4)]
+    assert np.array_equal(merge_chains(case, longer, unloaded, summaries=tuple(stored))["W"].values,
+                          merge_chains(case, longer, unloaded)["W"].values, equal_nan=True)
+    # and a summary of these chains is what the merge reads
+    tampered = stored[0].copy(deep=True)
+    tampered["mean"] += 1.0
+    shifted = merge_chains(case, loaded, unloaded, summaries=(tampered, stored[1]))
+    assert np.nanmax(np.abs(shifted["W"].values - fresh["W"].values - 1.0)) < 1e-12

@@ -26,7 +26,16 @@ from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
 from .io import git_commit, provenance, write_atomic, write_text_atomic
-from .response import PrecisionTarget, join_extension, merge_chains, plan_extension, plan_sweeps, sample_chain
+from .response import (
+    PrecisionTarget,
+    chain_summary,
+    join_extension,
+    merge_chains,
+    plan_extension,
+    plan_sweeps,
+    sample_chain,
+    summary_dataset,
+)
 from .samplers import load_setup, prepare, run_chain, save_setup
 
 # The grid's jobs import `analysis`, `claims` and `figures` where they run: every chain job loads
@@ -121,12 +130,16 @@ def sample_job(spec: ChainSpec, chain: int, setup: str, pilot: str, plan: str, o
     write_atomic(ds, out)
 
 
-def extension_plan_job(run: Run, chains: list[str], out: str) -> None:
+def extension_plan_job(run: Run, chains: list[str], out: str, summary_out: str) -> None:
     """Second planning round: extra sweeps per chain where the production chains missed the
-    error target, R-hat or ESS (0 where they met them, or without a target)."""
+    error target, R-hat or ESS (0 where they met them, or without a target). Also writes the
+    production chains' summary, which the merges of the packing's cases reuse."""
+    production = [xr.load_dataset(p) for p in chains]
+    summary = chain_summary(production, run.case)
+    write_atomic(summary_dataset(summary, production, _history("extension_plan_job")), summary_out)
     if run.targeted:
-        plan = plan_extension(run.case, [xr.load_dataset(p) for p in chains], precision_target(run),
-                              float(run.F_ref), run.shares, int(run.max_sweeps), run.target_ess, run.max_work)
+        plan = plan_extension(run.case, production, precision_target(run), float(run.F_ref), run.shares,
+                              int(run.max_sweeps), run.target_ess, run.max_work, summary=summary)
         log.info("%s: production chains rhat_max %.4f, bulk ESS %.0f, target met %s: extending each by %d sweeps%s",
                  run.case.describe(), plan["rhat_max"], plan["ess_bulk_min"], plan["target_met"],
                  plan["extra_sweeps"], CAPPED if plan["cap_hit"] else "")
@@ -164,12 +177,16 @@ def _chains(production: list[str], extensions: list[str], extension_plan: str | 
 
 
 def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str, loaded_extensions=(),
-              unloaded_extensions=(), loaded_plan: str | None = None, unloaded_plan: str | None = None) -> None:
+              unloaded_extensions=(), loaded_plan: str | None = None, unloaded_plan: str | None = None,
+              loaded_summary: str | None = None, unloaded_summary: str | None = None) -> None:
     """The response dataset of one case from its chains (and its baseline's), each joined
-    with its extension; the plans are the packings' second planning rounds."""
+    with its extension; the plans are the packings' second planning rounds, the summaries
+    their production chains' (reused where no extension ran)."""
+    summaries = tuple(xr.load_dataset(p) if p else None for p in (loaded_summary, unloaded_summary))
     ds = merge_chains(run.case, _chains(loaded, loaded_extensions, loaded_plan),
                       _chains(unloaded, unloaded_extensions, unloaded_plan) or None,
-                      config=run.params(), target=precision_target(run), history=_history("merge_job"))
+                      config=run.params(), target=precision_target(run), history=_history("merge_job"),
+                      summaries=summaries)
     write_atomic(ds, out)
 
 

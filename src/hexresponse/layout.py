@@ -66,6 +66,9 @@ class Layout:
     def extension_plan(self, packing: str = "{packing}") -> str:
         return self._path("chains", packing, "extension_plan.json")
 
+    def production_summary(self, packing: str = "{packing}") -> str:
+        return self._path("chains", packing, "production_summary.nc")
+
     def extension(self, packing: str = "{packing}", chain="{chain}") -> str:
         return self._path("chains", packing, f"extension{chain}.nc")
 

@@ -176,11 +176,13 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
 
 
 def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
-                   max_sweeps: int, ess_wanted: float | None = None, max_work: float | None = None) -> dict:
-    """Second planning round, from the production chains: extra sweeps per chain (a multiple
-    of their batch size, so the extension's batches join theirs) when they missed the error
-    target, R-hat or the ESS target; 0 when they met all. The total stays within max_sweeps."""
-    s = chain_summary(chains, case)
+                   max_sweeps: int, ess_wanted: float | None = None, max_work: float | None = None,
+                   summary: ChainSummary | None = None) -> dict:
+    """Second planning round, from the production chains (and their `summary`, if already
+    computed): extra sweeps per chain (a multiple of their batch size, so the extension's
+    batches join theirs) when they missed the error target, R-hat or the ESS target; 0 when
+    they met all. The total stays within max_sweeps."""
+    s = summary if summary is not None else chain_summary(chains, case)
     done = int(chains[0].attrs["sweeps"])
     batch_size = int(chains[0].attrs["batch_size"])
     verdict = converged(s)
@@ -249,6 +251,39 @@ def chain_summary(chains: list[xr.Dataset], case: Case) -> ChainSummary:
     return summarise(batch_means, W_var, sizes.pop())
 
 
+SUMMARY_FIELDS = {"mean": ("mean of W over the chains", "force"), "err": ("standard error of that mean", "force"),
+                  "err_within": ("its within-chain estimate", "force"),
+                  "err_between": ("its estimate from the chains' spread", "force"),
+                  "rhat": ("rank-normalised split R-hat", "1"), "ess": ("var(W) / err^2", "sweeps"),
+                  "ess_bulk": ("bulk effective sample size", "1"), "ess_tail": ("tail effective sample size", "1"),
+                  "tau": ("integrated autocorrelation time", "sweeps")}
+
+
+def _chains_key(chains: list[xr.Dataset]) -> str:
+    """What identifies the chains a summary is of: each one's seed and sweeps, in order."""
+    return json.dumps([[ds.attrs["seed_entropy"], ds.attrs["seed_spawn_key"], int(ds.attrs["sweeps"])]
+                       for ds in chains])
+
+
+def summary_dataset(summary: ChainSummary, chains: list[xr.Dataset], history: str | None = None) -> xr.Dataset:
+    """A packing's chain summary as a dataset (per grain, in packing order), which the merge
+    reuses for the very chains it names (`stored_summary`) instead of computing it again."""
+    data = {name: ("grain", np.asarray(getattr(summary, name), dtype=float), {"long_name": long_name, "units": units})
+            for name, (long_name, units) in SUMMARY_FIELDS.items()}
+    data["informative"] = ("grain", np.asarray(summary.informative, dtype=np.int8),
+                           {"long_name": "1 where W fluctuates (the grains the diagnostics judge)", "units": "1"})
+    return xr.Dataset(data, attrs=provenance(history, chains_key=_chains_key(chains)))
+
+
+def stored_summary(chains: list[xr.Dataset], case: Case, stored: xr.Dataset | None = None) -> ChainSummary:
+    """`chain_summary(chains, case)`, read from `stored` (a `summary_dataset`) where it is of these
+    chains, else computed: a chain joined with its extension has more sweeps, so it is not."""
+    if stored is None or stored.attrs.get("chains_key") != _chains_key(chains):
+        return chain_summary(chains, case)
+    return ChainSummary(**{name: stored[name].values for name in SUMMARY_FIELDS},
+                        informative=stored["informative"].values.astype(bool))
+
+
 FORCE_CLASS_ATTRS = {"long_name": "class of contacts (forces.force_classes: region and orientation)", "units": "1"}
 
 
@@ -292,15 +327,17 @@ def sweeps_needed(chains: list[xr.Dataset]) -> int:
 
 def merge_chains(case: Case, loaded: list[xr.Dataset], unloaded: list[xr.Dataset] | None = None,
                  config: dict | None = None, warn=True, target: PrecisionTarget | None = None,
-                 history: str | None = None) -> xr.Dataset:
-    """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset."""
-    s = chain_summary(loaded, case)
+                 history: str | None = None, summaries: tuple = (None, None)) -> xr.Dataset:
+    """Merge C loaded chains (and C unloaded ones where p2 > 0) into the response dataset.
+    `summaries`: the stored summaries of the loaded and the unloaded packings' production
+    chains (`summary_dataset`), used where they are of the chains merged."""
+    s = stored_summary(loaded, case, summaries[0])
     n = case.packing.n_grains
     verdicts = {"loaded": converged(s)}
     if case.p2 > 0:
         if not unloaded:
             raise ValueError(f"{case.describe()}: p2 > 0 needs the unloaded (F = 0) chains")
-        s0 = chain_summary(unloaded, case.unloaded())
+        s0 = stored_summary(unloaded, case.unloaded(), summaries[1])
         W0, W0_err = s0.mean, s0.err
         verdicts["baseline"] = converged(s0)
     else:

@@ -37,6 +37,10 @@ def extension_plan(packing):
     return checkpoints.plan_extension.get(packing=packing).output[0]
 
 
+def production_summary(packing):
+    return expand(rules.plan_extension.output.summary, packing=packing)[0]
+
+
 def extension_files(packing):
     """The extension chains of a packing: none unless its second planning round (a checkpoint,
     so this is known only once the production chains are done) planned extra sweeps."""

@@ -9,6 +9,8 @@ rule merge_response:
         unloaded_extensions=lambda w: extension_files(baseline(w.case)) if baseline(w.case) else [],
         loaded_plan=lambda w: extension_plan(w.case),
         unloaded_plan=lambda w: extension_plan(baseline(w.case)) if baseline(w.case) else [],
+        loaded_summary=lambda w: production_summary(w.case),
+        unloaded_summary=lambda w: production_summary(baseline(w.case)) if baseline(w.case) else [],
     output:
         LAYOUT.response(),
     params:

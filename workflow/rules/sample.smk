@@ -77,7 +77,8 @@ checkpoint plan_extension:
     input:
         chains=lambda w: chain_files(w.packing),
     output:
-        LAYOUT.extension_plan(),
+        plan=LAYOUT.extension_plan(),
+        summary=LAYOUT.production_summary(),
     params:
         run=lambda w: CHAIN_RUNS[w.packing].params(),
     log:
@@ -92,7 +93,7 @@ rule extend_chain:
     input:
         setup=rules.prepare_packing.output[0],
         chain=rules.sample_chain.output[0],
-        plan=rules.plan_extension.output[0],
+        plan=rules.plan_extension.output.plan,
     output:
         LAYOUT.extension(),
     params:
