@@ -3,11 +3,11 @@
 Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilot_job`
 (burn_in sweeps from a dispersed start, per chain) -> `plan_job` (the chain length, from the
 error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
-`extension_plan_job` (the second planning round) -> `extension_job` (per chain, where that
-round planned extra sweeps). Then, per case, `merge_job` (the response dataset, and the only
-place a case's convergence is judged and warned about), and over the grid `collapse_job`,
-`penetration_job`, `force_distribution_job`, `findings_job`, `convergence_job` and
-`figure_job`. Every output is written atomically.
+`extension_plan_job` (the second planning round, and the production chains' summary) ->
+`extension_job` (per chain, where that round planned extra sweeps). Then, per case, `merge_job`
+(the response dataset, and the only place a case's convergence is judged and warned about),
+and over the grid `collapse_job`, `penetration_job`, `force_distribution_job`, `findings_job`,
+`convergence_job` and `figure_job`. Every output is written atomically.
 """
 from __future__ import annotations
 

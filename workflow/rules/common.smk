@@ -34,7 +34,7 @@ def chain_files(packing):
 
 
 def extension_plan(packing):
-    return checkpoints.plan_extension.get(packing=packing).output[0]
+    return checkpoints.plan_extension.get(packing=packing).output.plan
 
 
 def production_summary(packing):

@@ -102,9 +102,9 @@ def _flow(f, fr, u, w, time):
         t_hit = np.inf
         k_hit = -1
         # Contact k can come first only if f_k + w_k bound < 0, with bound a hair above t_hit so
-        # that rounding never drops one. That test is branch-free over a block (it vectorises);
-        # only a block that holds such a contact is searched, by the same division as always, in
-        # the same order, so the hit is the same contact to the bit.
+        # that rounding never drops one. Over a block that test has no branch to mispredict (the
+        # sign of w_k is random); only a block that holds such a contact is searched, by the same
+        # division as always, in the same order, so the hit is the same contact to the bit.
         bound = np.inf
         for start in range(0, n_vars, SCAN_BLOCK):
             stop = min(start + SCAN_BLOCK, n_vars)
