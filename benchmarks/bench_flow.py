@@ -13,37 +13,18 @@ must, for a change that only makes the search for the next contact cheaper).
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import subprocess
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numba
 import numpy as np
+from _revision import sampler_module
 
 from hexresponse.case import Case
 from hexresponse.samplers import prepare
 from hexresponse.samplers.base import seed_kernel_rng
 from hexresponse.samplers.billiard import _refresh
 from hexresponse.samplers.hitandrun import HitAndRunEngine
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _billiard_module(rev: str | None):
-    if rev is None:
-        from hexresponse.samplers import billiard
-        return billiard
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:src/hexresponse/samplers/billiard.py"],
-                          capture_output=True, text=True, check=True).stdout
-    path = Path(tempfile.mkdtemp()) / "billiard_then.py"
-    path.write_text(text)
-    spec = importlib.util.spec_from_file_location("hexresponse.samplers.billiard_then", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _runner(flow_kernel):
@@ -72,8 +53,8 @@ def main() -> int:
     parser.add_argument("--N", type=int, nargs="+", default=[20, 30, 40])
     parser.add_argument("--runs", type=int, default=100)
     args = parser.parse_args()
-    kernels = {f"flow at {args.against}": _runner(_billiard_module(args.against)._flow),
-               "flow today": _runner(_billiard_module(None)._flow)}
+    kernels = {f"flow at {args.against}": _runner(sampler_module("billiard", args.against)._flow),
+               "flow today": _runner(sampler_module("billiard", None)._flow)}
     print(f"p1 = p2 = 1, F = 10, rigid; {args.runs} flow runs per timing, kernels interleaved 5 times")
     print(f"{'N':>3} {'forces':>7} {'kernel':<22} {'us/run (5 timings)':>34} {'refl/run':>8} {'us/refl':>8} "
           f"{'same forces':>11} {'speed-up':>8}")

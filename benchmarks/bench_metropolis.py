@@ -10,34 +10,15 @@ sweep, the acceptance and the mean W of the apex grain's left child as a same-ch
 from __future__ import annotations
 
 import argparse
-import importlib.util
-import subprocess
 import sys
-import tempfile
 import time
-from pathlib import Path
 
 import numpy as np
+from _revision import sampler_module
 
 from hexresponse.case import Case
 from hexresponse.samplers import prepare
 from hexresponse.samplers.base import seed_kernel_rng
-
-ROOT = Path(__file__).resolve().parents[1]
-
-
-def _kernel_module(rev: str | None):
-    if rev is None:
-        from hexresponse.samplers import metropolis
-        return metropolis
-    text = subprocess.run(["git", "-C", str(ROOT), "show", f"{rev}:src/hexresponse/samplers/metropolis.py"],
-                          capture_output=True, text=True, check=True).stdout
-    path = Path(tempfile.mkdtemp()) / "metropolis_then.py"
-    path.write_text(text)
-    spec = importlib.util.spec_from_file_location("hexresponse.samplers.metropolis_then", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _run(module, case, setup, sweeps: int) -> tuple[float, float, float]:
@@ -62,7 +43,8 @@ def main() -> int:
     args = parser.parse_args()
     case = Case.build(args.N, 2.0, 0.0, 1.0)
     setup = prepare(case, "metropolis")
-    kernels = {f"metropolis at {args.against}": _kernel_module(args.against), "metropolis today": _kernel_module(None)}
+    kernels = {f"metropolis at {args.against}": sampler_module("metropolis", args.against),
+               "metropolis today": sampler_module("metropolis", None)}
     rows = {name: [] for name in kernels}
     for _ in range(3):
         for name, module in kernels.items():
