@@ -16,7 +16,7 @@ sampling:
   chains: 4
   sweeps: 2048         # the shortest production chain
   burn_in: 1024        # the pilot: half burn-in, half the data the plan reads
-  batches: 1024       # batch means stored per chain: enough for R-hat over thousands of grains
+  batches: 1024       # batch means stored per chain, at least: enough for R-hat over thousands of grains
   seed: 2026
   target_abs_err: null # set by the preset (or here, or per case)
   max_sweeps: 200000

@@ -4,6 +4,8 @@ import warnings
 import numpy as np
 import pytest
 import xarray as xr
+from hypothesis import given
+from hypothesis import strategies as st
 
 from hexresponse.case import Case
 from hexresponse.response import (
@@ -11,6 +13,7 @@ from hexresponse.response import (
     NotConvergedWarning,
     PrecisionTarget,
     TargetMissedWarning,
+    chain_layout,
     join_extension,
     merge_chains,
     plan_extension,
@@ -42,6 +45,26 @@ def test_plan_sweeps_scales_the_pilot_error_to_the_target():
     assert capped["sweeps"] == 4096 and capped["cap_hit"]
     none = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 640, 4096, 32)
     assert none["sweeps"] == 640 and not none["cap_hit"]
+
+
+@given(st.integers(1, 10 ** 6), st.sampled_from([32, 64, 1024]))
+def test_a_chain_layout_reaches_the_sweeps_with_whole_batch_groups_and_little_to_spare(sweeps, batches):
+    """At least the planned sweeps and the stored batches, batches in groups of 32 (the coarse
+    batches), and less than one group of batches past the plan: rounding up to a multiple of
+    `batches` sweeps instead would run 5120 sweeps for a plan of 4097."""
+    size, n = chain_layout(sweeps, batches)
+    assert size * n >= sweeps and n >= batches and n % 32 == 0
+    assert size == max(1, sweeps // batches)
+    assert size * n < max(sweeps, batches * size) + 32 * size
+
+
+def test_a_plan_stores_its_batches_and_wastes_under_a_thirty_second():
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    pilots = _chains(case, [0.0] * 4, B=64, size=20)
+    plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 4097, 10 ** 6, 1024)
+    assert (plan["sweeps"], plan["batches"]) == (4 * 1056, 1056)
+    chain = sample_chain(case, "hitandrun", plan["sweeps"], 0, plan["batches"], 1, 0)
+    assert chain.sizes["batch"] == 1056 and int(chain.attrs["batch_size"]) == 4
 
 
 def test_precision_target_checks_absolute_and_relative_errors():

@@ -34,7 +34,7 @@ $defs:
       chains: {type: integer, minimum: 2, description: independent chains per packing (error bars need at least 2)}
       sweeps: {type: integer, minimum: 32, description: the shortest production chain, in sweeps}
       burn_in: {type: integer, minimum: 32, description: sweeps of the pilot chain, which burns the chain in and plans its length}
-      batches: {type: integer, minimum: 32, description: batch means stored per production chain}
+      batches: {type: integer, minimum: 32, description: 'the fewest batch means stored per production chain (the plan may store more, response.chain_layout)'}
       seed: {type: integer, minimum: 0, description: user seed; each chain's stream derives from it, the grid point and the chain index}
       target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
       target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0 cases)"}

@@ -122,7 +122,9 @@ def sample_job(spec: ChainSpec, chain: int, setup: str, pilot: str, plan: str, o
     """The production chain: continues the pilot's last state for the planned sweeps."""
     planned = json.loads(Path(plan).read_text())
     start = xr.load_dataset(pilot)["state"].values
-    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, spec.batches, spec.seed, chain,
+    # plans before `chain_layout` held no batch count: their sweeps are a multiple of spec.batches
+    batches = int(planned.get("batches", spec.batches))
+    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, batches, spec.seed, chain,
                       quiet=False, start=start, stage=1, setup=load_setup(spec.case, setup),
                       attrs={"pilot_sweeps": spec.burn_in, "cap_hit": int(planned["cap_hit"]),
                              "required_sweeps": float(planned["required_sweeps"] or 0.0)})

@@ -162,17 +162,26 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     when a loaded and an unloaded W share it). From the second half of the pilots (the first
     is burn-in): err(n) = err_pilot * sqrt(n_pilot / n), err = max(within-chain batch means,
     spread of chain means), as in the merge, and ESS(n) = ESS_pilot * n / n_pilot with the
-    pilot's ESS = var(W) / err^2 (the spread of the chains counts). Returns the sweeps (a
-    multiple of batches, within [min_sweeps, max_sweeps]), the sweeps needed, and whether the
-    cap binds.
+    pilot's ESS = var(W) / err^2 (the spread of the chains counts). Returns the sweeps (the need,
+    at least min_sweeps and at most the cap, rounded up by `chain_layout`), the batches they are
+    stored in, the sweeps needed, and whether the cap binds.
     """
     s, n_pilot = pilot_summary(case, pilots)
     need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches)
     cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
-    sweeps = int(min(max(need, min_sweeps), cap))
-    sweeps = -(-sweeps // batches) * batches
-    return {"sweeps": sweeps, "required_sweeps": need, "cap_hit": bool(need > cap), "cap": int(cap),
-            "pilot_sweeps_used": int(n_pilot)}
+    batch_size, n_batches = chain_layout(int(np.ceil(min(max(need, min_sweeps), cap))), batches)
+    return {"sweeps": batch_size * n_batches, "batches": n_batches, "required_sweeps": need,
+            "cap_hit": bool(need > cap), "cap": int(cap), "pilot_sweeps_used": int(n_pilot)}
+
+
+def chain_layout(sweeps: int, batches: int) -> tuple[int, int]:
+    """(batch size, number of batches) of a chain of at least `sweeps` sweeps that stores at
+    least `batches` batch means, a multiple of 32 (the coarse batches of the error): the largest
+    batch size that leaves `batches` batches, then as few batches as reach `sweeps`. The chain
+    runs past `sweeps` by less than 32 batches, at most 1/32 of it (rounding up to a multiple
+    of `batches` sweeps, as before, could add a fifth at 5000 sweeps)."""
+    size = max(1, sweeps // batches)
+    return size, max(-(-sweeps // (32 * size)) * 32, batches)
 
 
 def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
