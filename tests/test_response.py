@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from hexresponse.case import Case
 from hexresponse.response import (
+    FIRST_ROUND_SHARE,
     PLAN_SAFETY,
     NotConvergedWarning,
     PrecisionTarget,
@@ -41,21 +42,24 @@ def test_plan_sweeps_scales_the_pilot_error_to_the_target():
     plan = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 2), 1.0, 1, 32, 10 ** 6, 32)
     assert 0.8 <= plan["required_sweeps"] / (4 * n_used * PLAN_SAFETY) <= 2.0
     assert plan["sweeps"] % 32 == 0 and not plan["cap_hit"]
+    # past the cap, the first round runs its share of it and leaves the rest to the second
     capped = plan_sweeps(case, pilots, PrecisionTarget(abs_err=pilot_err / 100), 1.0, 1, 32, 4096, 32)
-    assert capped["sweeps"] == 4096 and capped["cap_hit"]
+    assert capped["cap_hit"] and capped["first_round_cap"] == int(FIRST_ROUND_SHARE * 4096)
+    assert capped["first_round_cap"] <= capped["sweeps"] < 4096
     none = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 640, 4096, 32)
     assert none["sweeps"] == 640 and not none["cap_hit"]
 
 
 @given(st.integers(1, 10 ** 6), st.sampled_from([32, 64, 1024]))
 def test_a_chain_layout_reaches_the_sweeps_with_whole_batch_groups_and_little_to_spare(sweeps, batches):
-    """At least the planned sweeps and the stored batches, batches in groups of 32 (the coarse
-    batches), and less than one group of batches past the plan: rounding up to a multiple of
-    `batches` sweeps instead would run 5120 sweeps for a plan of 4097."""
+    """At least the planned sweeps in `batches` to 2 `batches` batches, in groups of 32 (the
+    coarse batches); with 1024 batches less than 1/32 past the plan, and never past what
+    rounding up to a multiple of `batches` sweeps runs (5120 sweeps for a plan of 4097)."""
     size, n = chain_layout(sweeps, batches)
-    assert size * n >= sweeps and n >= batches and n % 32 == 0
-    assert size == max(1, sweeps // batches)
-    assert size * n < max(sweeps, batches * size) + 32 * size
+    assert size * n >= sweeps and batches <= n <= 2 * batches and n % 32 == 0
+    assert size * n <= -(-sweeps // batches) * batches
+    if batches == 1024 and sweeps >= batches:
+        assert 32 * (size * n - sweeps) < sweeps
 
 
 def test_a_plan_stores_its_batches_and_wastes_under_a_thirty_second():
@@ -259,3 +263,7 @@ def test_the_merge_reuses_a_stored_summary_of_the_same_chains_and_only_of_them(t
     tampered["mean"] += 1.0
     shifted = merge_chains(case, loaded, unloaded, summaries=(tampered, stored[1]))
     assert np.nanmax(np.abs(shifted["W"].values - fresh["W"].values - 1.0)) < 1e-12
+    # a summary written before a field existed is summarised afresh, not misread
+    older = tampered.drop_vars("ess_folded")
+    assert np.array_equal(merge_chains(case, loaded, unloaded, summaries=(older, stored[1]))["W"].values,
+                          fresh["W"].values, equal_nan=True)

@@ -153,6 +153,29 @@ def test_rhat_failure_model_against_simulated_chains(rho):
         assert modelled <= 1.5 * simulated
 
 
+@pytest.mark.parametrize("lags", [(0.6, 0.0), (0.6, -0.4)], ids=["AR(1)", "oscillating AR(2)"])
+def test_rhat_failure_from_its_own_series_ess_counts_the_failures_of_3000_grains(lags):
+    """The second round's model: the bulk R-hat's noise from the batch means' ESS, the tail's
+    from the folded scores' ESS (`ChainSummary.ess_means`, `ess_folded`). On 3000 grains of 4
+    chains x 1024 draws it predicts how many grains pass R-hat's 99th percentile (30) to within
+    a factor 1.6, for AR(1) draws and for draws whose correlation turns negative, as the
+    billiard flow's do (rho = 0.43, -0.14, -0.26 at lags 1-3 here). Geyer's bulk ESS, which
+    stops at the first negative pair of lags and serves for both tests (what the first round
+    uses), predicts 2.1x too many for AR(1) and 10x for the oscillating series (22 and 39
+    against 64 and 305, for 30)."""
+    from scipy.signal import lfilter
+    a, b = lags
+    rng = np.random.default_rng(5)
+    x = lfilter([1.0], [1.0, -a, -b], rng.normal(size=(CHAINS, 3000, 1224)), axis=-1)[:, :, 200:].transpose(0, 2, 1)
+    s = summarise(x, x.var(axis=1), 1)
+    limit = np.quantile(s.rhat, 0.99)
+    failed = np.sum(s.rhat > limit)
+    own = rhat_failure(s.ess_means, CHAINS, 1024, limit, ess_folded=s.ess_folded).sum()
+    geyer = rhat_failure(s.ess_bulk, CHAINS, 1024, limit).sum()
+    assert failed / 1.6 <= own <= 1.6 * failed
+    assert geyer > (1.8 if b == 0 else 6.0) * failed
+
+
 def test_sweeps_for_rhat_plans_for_every_grain_and_grows_with_the_grain_count():
     """3000 equal grains need a bulk ESS of about 1900 each for R-hat to pass on all of them with
     95%; 30 slow grains among fast ones need less than that on the slow ones, and one grain

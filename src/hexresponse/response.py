@@ -109,15 +109,23 @@ class PrecisionTarget:
 # R-hat plan passes every grain at 95% by the union bound (the default grid's production
 # chains ended with R-hat at most 1.008 against the limit 1.01, planned with the margin).
 PLAN_SAFETY = 1.25
+# The first round's R-hat plan errs long: from the pilots' var(W) / max(within, between)^2 it
+# asked 1.3-1.9x the sweeps that the production chains' own ESS shows enough under pressure
+# (docs/statistics.md, "How long R-hat needs"). Where it reaches the cap, the first round stops
+# at this share of it and leaves the rest to the second round, which plans from the production
+# chains themselves.
+FIRST_ROUND_SHARE = 0.8
 
 
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
-                   ess_of_data: np.ndarray, chains: int, batches: int) -> float:
+                   ess_of_data: np.ndarray, chains: int, batches: int,
+                   rhat_ess: tuple[np.ndarray, np.ndarray | None] | None = None) -> float:
     """Sweeps per chain at which the merged chains meet the error target (with PLAN_SAFETY)
     and the ESS target on every grain, and, with an ESS target, every grain's R-hat passes
     with probability RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for
-    `chains` chains of `batches` batches). Errors scale as 1/sqrt(n) and ESS as n, from data of n_data sweeps
-    per chain."""
+    `chains` chains of `batches` batches, from the ESS of R-hat's bulk and tail series
+    `rhat_ess`, or from `ess_of_data` for both). Errors scale as 1/sqrt(n) and ESS as n, from
+    data of n_data sweeps per chain."""
     need = 0.0
     if target.active:
         W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
@@ -130,7 +138,9 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
         if ess.size:
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
         # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
-        need = max(need, sweeps_for_rhat(ess_of_data[s.informative], n_data, chains, batches, RHAT_PASS))
+        bulk, folded = rhat_ess or (ess_of_data, None)
+        need = max(need, sweeps_for_rhat(bulk[s.informative], n_data, chains, batches, RHAT_PASS,
+                                         None if folded is None else folded[s.informative]))
     return need
 
 
@@ -169,19 +179,27 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     s, n_pilot = pilot_summary(case, pilots)
     need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches)
     cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
-    batch_size, n_batches = chain_layout(int(np.ceil(min(max(need, min_sweeps), cap))), batches)
+    first_round_cap = max(int(FIRST_ROUND_SHARE * cap), min_sweeps)
+    batch_size, n_batches = chain_layout(int(np.ceil(min(max(need, min_sweeps), first_round_cap))), batches)
     return {"sweeps": batch_size * n_batches, "batches": n_batches, "required_sweeps": need,
-            "cap_hit": bool(need > cap), "cap": int(cap), "pilot_sweeps_used": int(n_pilot)}
+            "cap_hit": bool(need > cap), "cap": int(cap), "first_round_cap": int(first_round_cap),
+            "pilot_sweeps_used": int(n_pilot)}
 
 
 def chain_layout(sweeps: int, batches: int) -> tuple[int, int]:
-    """(batch size, number of batches) of a chain of at least `sweeps` sweeps that stores at
-    least `batches` batch means, a multiple of 32 (the coarse batches of the error): the largest
-    batch size that leaves `batches` batches, then as few batches as reach `sweeps`. The chain
-    runs past `sweeps` by less than 32 batches, at most 1/32 of it (rounding up to a multiple
-    of `batches` sweeps, as before, could add a fifth at 5000 sweeps)."""
-    size = max(1, sweeps // batches)
-    return size, max(-(-sweeps // (32 * size)) * 32, batches)
+    """(batch size, number of batches) of a chain of at least `sweeps` sweeps that stores
+    `batches` to 2 `batches` batch means, a multiple of 32 (the coarse batches of the error):
+    the fewest batches that run less than 1/32 past `sweeps`, else the shortest chain. With
+    1024 batches there always are such; rounding up to a multiple of `batches` sweeps instead
+    ran 5120 sweeps for a plan of 4207."""
+    best = None
+    for groups in range(batches // 32, 2 * batches // 32 + 1):
+        size = max(1, -(-sweeps // (32 * groups)))
+        if best is None or size * 32 * groups < best[0] * best[1]:
+            best = (size, 32 * groups)
+        if 32 * (best[0] * best[1] - sweeps) < sweeps:
+            break
+    return best
 
 
 def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget, F_ref: float, shares: int,
@@ -200,9 +218,10 @@ def plan_extension(case: Case, chains: list[xr.Dataset], target: PrecisionTarget
             "rhat_max": verdict.rhat_max, "ess_bulk_min": verdict.ess_bulk_min, "target_met": bool(met)}
     if verdict.ok and met and (not ess_wanted or verdict.ess_bulk_min >= ess_wanted):
         return plan
-    # ESS of the production series, in units of its own length; R-hat's noise falls as 1/ESS
+    # ESS of the production series, in units of its own length; R-hat's noise falls as 1/ESS of
+    # its own series (the batch means' and the folded scores', `statistics` docstring)
     need = _sweeps_needed(s, done, target, F_ref, shares, ess_wanted or 0.0, s.ess_bulk, len(chains),
-                          int(chains[0].sizes["batch"]))
+                          int(chains[0].sizes["batch"]), rhat_ess=(s.ess_means, s.ess_folded))
     if not verdict.ok and verdict.rhat_max > 1.0:
         # R-hat - 1 scales as 1/n for a mode that mixes within the chains: grow until it is under the limit
         need = max(need, done * (verdict.rhat_max - 1.0) / (RHAT_LIMIT - 1.0))
@@ -265,7 +284,9 @@ SUMMARY_FIELDS = {"mean": ("mean of W over the chains", "force"), "err": ("stand
                   "err_between": ("its estimate from the chains' spread", "force"),
                   "rhat": ("rank-normalised split R-hat", "1"), "ess": ("var(W) / err^2", "sweeps"),
                   "ess_bulk": ("bulk effective sample size", "1"), "ess_tail": ("tail effective sample size", "1"),
-                  "tau": ("integrated autocorrelation time", "sweeps")}
+                  "tau": ("integrated autocorrelation time", "sweeps"),
+                  "ess_means": ("effective sample size of the batch means, var / err_within^2", "1"),
+                  "ess_folded": ("effective sample size of the folded normal scores", "1")}
 
 
 def _chains_key(chains: list[xr.Dataset]) -> str:
@@ -287,7 +308,8 @@ def summary_dataset(summary: ChainSummary, chains: list[xr.Dataset], history: st
 def stored_summary(chains: list[xr.Dataset], case: Case, stored: xr.Dataset | None = None) -> ChainSummary:
     """`chain_summary(chains, case)`, read from `stored` (a `summary_dataset`) where it is of these
     chains, else computed: a chain joined with its extension has more sweeps, so it is not."""
-    if stored is None or stored.attrs.get("chains_key") != _chains_key(chains):
+    if (stored is None or stored.attrs.get("chains_key") != _chains_key(chains)
+            or not set(SUMMARY_FIELDS) <= set(stored.data_vars)):  # of other chains, or of an older release
         return chain_summary(chains, case)
     return ChainSummary(**{name: stored[name].values for name in SUMMARY_FIELDS},
                         informative=stored["informative"].values.astype(bool))

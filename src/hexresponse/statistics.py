@@ -16,11 +16,13 @@ chains have mixed, R-hat still fluctuates, the more the smaller a grain's ESS. F
 chains of n draws, R-hat^2 = (n - 1)/n + B/(n W), and the spread of the m chain means is
 B/n = X var/n_eff with (m - 1) X ~ chi^2(m - 1). For correlated draws the within-chain
 variance W falls short by about var/n_eff, so R-hat^2 ~ 1 - 1/n + X r (1 + r), r = m / ESS.
-Grain by grain that gives P(R-hat > limit); the factor 2 counts the tail R-hat as a second,
-independent test. Against simulated chains (4 chains, 20 000 series each): iid, ESS 1017,
-1.8e-3 simulated and 1.8e-3 modelled; AR(1) rho = 0.5, ESS 692 and 1371, 4.9e-2 and 4.0e-4
-simulated against 9e-2 and 9e-4; rho = 0.9, ESS 113 and 220, 0.98 and 0.80 against 1 and 1.
-The model errs on the side of longer chains.
+Grain by grain that gives P(R-hat > limit) for the bulk and for the tail value, two tests,
+each from the ESS of its own series: for the bulk, the batch means' var / err_within^2
+(`ChainSummary.ess_means`), which counts the negative correlations that Geyer's sequence
+stops at (the billiard flow's persistent velocity makes them); for the tail, the ESS of the
+folded scores (`ess_folded`). Checked against 3000 simulated grains (tests) and against the
+default run's production chains (docs/statistics.md, "How long R-hat needs"). Where only one
+ESS is known (the first round, from the pilots), it serves for both, which errs long.
 """
 from __future__ import annotations
 
@@ -155,11 +157,14 @@ def _as_columns(draws) -> np.ndarray:
     return draws.reshape(draws.shape[0], draws.shape[1], -1)
 
 
-def _rank_rhat(split: np.ndarray, z_split: np.ndarray) -> np.ndarray:
-    """max(bulk, tail) R-hat of split chains, given their normal scores z_split."""
-    bulk = _rhat_classic(z_split)
-    tail = _rhat_classic(_z_scale(np.abs(split - np.median(split, axis=(0, 1)))))
-    return np.fmax(bulk, tail)
+def _folded_scores(split: np.ndarray) -> np.ndarray:
+    """Normal scores of |x - median| of split chains: the series of the tail R-hat."""
+    return _z_scale(np.abs(split - np.median(split, axis=(0, 1))))
+
+
+def _rank_rhat(z_split: np.ndarray, folded: np.ndarray) -> np.ndarray:
+    """max(bulk, tail) R-hat of split chains, from their normal scores and folded scores."""
+    return np.fmax(_rhat_classic(z_split), _rhat_classic(folded))
 
 
 def _ess_tail(x: np.ndarray) -> np.ndarray:
@@ -168,19 +173,21 @@ def _ess_tail(x: np.ndarray) -> np.ndarray:
     return np.fmin(_ess(_split_chains((x <= lo).astype(float))), _ess(_split_chains((x <= hi).astype(float))))
 
 
-def _diagnostics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(R-hat, bulk ESS, tail ESS) of every column of x (chains, draws, k): the three public
-    diagnostics, with the split chains' normal scores computed once for R-hat and bulk ESS."""
+def _diagnostics(x: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(R-hat, bulk ESS, tail ESS, folded ESS) of every column of x (chains, draws, k): the
+    three public diagnostics, and the ESS of the tail R-hat's own series, with the split
+    chains' normal scores computed once."""
     split = _split_chains(x)
     z_split = _z_scale(split)
-    return _rank_rhat(split, z_split), _ess(z_split), _ess_tail(x)
+    folded = _folded_scores(split)
+    return _rank_rhat(z_split, folded), _ess(z_split), _ess_tail(x), _ess(folded)
 
 
 # --- public diagnostics: draws shaped (chains, draws) or (chains, draws, k) ----------------
 def rhat(draws) -> np.ndarray:
     """Rank-normalised split R-hat, max(bulk, tail), per column."""
     split = _split_chains(_as_columns(draws))
-    return _rank_rhat(split, _z_scale(split))
+    return _rank_rhat(_z_scale(split), _folded_scores(split))
 
 
 def ess_bulk(draws) -> np.ndarray:
@@ -203,31 +210,39 @@ def ess(draws) -> float:
     return float(_ess(_as_columns(draws))[0])
 
 
-def _rhat_failure(ess_bulk: np.ndarray, n_split: int, m: int, limit: float) -> np.ndarray:
-    """P(R-hat > limit) per series of bulk ESS `ess_bulk` (any shape), for m split chains of
+def _rhat_failure(ess: np.ndarray, n_split: int, m: int, limit: float) -> np.ndarray:
+    """P(classic R-hat > limit) per series of ESS `ess` (any shape), for m split chains of
     n_split draws each that have mixed (module docstring)."""
-    r = m / np.maximum(np.asarray(ess_bulk, dtype=float), 1e-300)
+    r = m / np.maximum(np.asarray(ess, dtype=float), 1e-300)
     x = (limit ** 2 - 1.0 + 1.0 / n_split) / (r * (1.0 + r))
-    return np.minimum(1.0, 2.0 * chdtrc(m - 1, (m - 1) * x))
+    return chdtrc(m - 1, (m - 1) * x)
 
 
-def rhat_failure(ess_bulk, chains: int, batches: int, limit: float = RHAT_LIMIT) -> np.ndarray:
-    """P(R-hat > limit) per grain for `chains` mixed chains of `batches` stored batch means,
-    from each grain's bulk ESS."""
-    return _rhat_failure(ess_bulk, batches // 2, 2 * chains, limit)
+def rhat_failure(ess_bulk, chains: int, batches: int, limit: float = RHAT_LIMIT, ess_folded=None) -> np.ndarray:
+    """P(R-hat > limit) per grain for `chains` mixed chains of `batches` stored batch means: the
+    bulk and the tail R-hat as two tests, from the ESS of each one's series (`ess_bulk` for the
+    normal scores, `ess_folded` for the folded ones; where that is not known, `ess_bulk` for
+    both, which errs long: the folded series mixes faster)."""
+    ess_bulk = np.asarray(ess_bulk, dtype=float)
+    folded = ess_bulk if ess_folded is None else np.asarray(ess_folded, dtype=float)
+    n, m = batches // 2, 2 * chains
+    return np.minimum(1.0, _rhat_failure(ess_bulk, n, m, limit) + _rhat_failure(folded, n, m, limit))
 
 
-def sweeps_for_rhat(ess_bulk, sweeps: float, chains: int, batches: int, passing: float) -> float:
+def sweeps_for_rhat(ess_bulk, sweeps: float, chains: int, batches: int, passing: float, ess_folded=None) -> float:
     """Sweeps per chain at which every grain's R-hat passes with probability >= `passing`
     (the union bound: the grains' failure probabilities sum to <= 1 - passing), taking each
-    grain's ESS to grow in proportion to the sweeps from `ess_bulk` at `sweeps`."""
+    grain's ESS to grow in proportion to the sweeps from `ess_bulk` (and `ess_folded`, as in
+    `rhat_failure`) at `sweeps`."""
     ess_bulk = np.asarray(ess_bulk, dtype=float)
-    ess_bulk = ess_bulk[np.isfinite(ess_bulk)]
+    folded = ess_bulk if ess_folded is None else np.asarray(ess_folded, dtype=float)
+    known = np.isfinite(ess_bulk) & np.isfinite(folded)
+    ess_bulk, folded = ess_bulk[known], folded[known]
     if not ess_bulk.size:
         return 0.0
 
     def fails(k):
-        return float(rhat_failure(ess_bulk * k, chains, batches).sum()) > 1.0 - passing
+        return float(rhat_failure(ess_bulk * k, chains, batches, ess_folded=folded * k).sum()) > 1.0 - passing
 
     lo, hi = 1e-6, 1.0
     while fails(hi):
@@ -258,6 +273,10 @@ class ChainSummary:
     ess_tail: np.ndarray     # tail ESS of the batch-means series
     tau: np.ndarray          # integrated autocorrelation time in sweeps (coarse batch means)
     informative: np.ndarray  # grains whose W fluctuates at all
+    # the ESS that R-hat's own noise follows (`rhat_failure`), in batch means: of the bulk value,
+    # var(batch means) / err_within^2; of the tail value, the folded normal scores' ESS
+    ess_means: np.ndarray
+    ess_folded: np.ndarray
 
 
 def _coarse(batch_means: np.ndarray, groups: int) -> np.ndarray:
@@ -292,17 +311,19 @@ def summarise(batch_means: np.ndarray, W_var: np.ndarray, batch_size: int) -> Ch
     with np.errstate(invalid="ignore", divide="ignore"):
         tau = np.where(informative, batch_size * (B // K) * var_coarse / sigma2, np.nan)
         ess_sweeps = np.where(informative, sigma2 / err ** 2, np.nan)
-    diagnostics = {name: np.full(n_grains, np.nan) for name in ("rhat", "ess_bulk", "ess_tail")}
+        var_batches = batch_means.var(axis=1, ddof=1).mean(axis=0) if B > 1 else np.zeros(n_grains)
+        ess_means = np.where(informative & (err_within > 0), var_batches / err_within ** 2, np.nan)
+    names = ("rhat", "ess_bulk", "ess_tail", "ess_folded")
+    diagnostics = {name: np.full(n_grains, np.nan) for name in names}
     if C > 1 and B >= 4:
         grains = np.flatnonzero(informative)
         for block in np.array_split(grains, max(1, -(-grains.size // DIAGNOSTIC_CHUNK))):
             if block.size:
-                r, bulk, tail = _diagnostics(batch_means[:, :, block])
-                diagnostics["rhat"][block] = r
-                diagnostics["ess_bulk"][block] = bulk
-                diagnostics["ess_tail"][block] = tail
+                for name, values in zip(names, _diagnostics(batch_means[:, :, block])):
+                    diagnostics[name][block] = values
     return ChainSummary(mean, err, err_within, err_between, diagnostics["rhat"], ess_sweeps,
-                        diagnostics["ess_bulk"], diagnostics["ess_tail"], tau, informative)
+                        diagnostics["ess_bulk"], diagnostics["ess_tail"], tau, informative, ess_means,
+                        diagnostics["ess_folded"])
 
 
 @dataclass(frozen=True)
