@@ -96,7 +96,10 @@ VARIANTS = {"every direction once": _variant(ONCE_EACH_RATES, NO_FLOW),
             "wheels and patches x1/2, V x2, strips x3": _variant(FLOW_RATES, WALL_FLOW, 4, (0.5, 0.5, 2, 3)),
             "V x3, strips x4 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 3, 4)),
             "V x2, strips x5 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 2, 5)),
-            "V x4, strips x6 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 4, 6))}
+            "V x4, strips x6 in the flow": _variant(FLOW_RATES, WALL_FLOW, 4, (1, 1, 4, 6)),
+            "flow over V x2, strips x3 only": _variant(FLOW_RATES, WALL_FLOW, 4, (0, 0, 2, 3)),
+            "flow over V x2, strips x3; local chords 2": _variant((2, 2, 0, 0, B), WALL_FLOW, 4, (0, 0, 2, 3)),
+            "flow 0.2 over V x2, strips x3 only": _variant(FLOW_RATES, (0.2, WALL_FLOW[1]), 4, (0, 0, 2, 3))}
 if ARGS.variants:
     VARIANTS = {k: v for i, (k, v) in enumerate(VARIANTS.items()) if str(i) in ARGS.variants.split(",")}
 SETUP = None

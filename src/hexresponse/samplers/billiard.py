@@ -64,6 +64,7 @@ def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: i
     rows = sp.csr_matrix((values, indices, indptr), shape=(len(indptr) - 1, n_vars))[:n_rows].tocsr()
     if row_scale is not None:
         rows = (sp.diags(np.asarray(row_scale, float)) @ rows).tocsr()
+        rows.eliminate_zeros()  # a row of length 0 is left out of the flow
     rows.sort_indices()
     cols = rows.tocsc()
     cols.sort_indices()
