@@ -110,7 +110,7 @@ class PrecisionTarget:
 # chains ended with R-hat at most 1.008 against the limit 1.01, planned with the margin).
 PLAN_SAFETY = 1.25
 # The first round's R-hat plan errs long: from the pilots' var(W) / max(within, between)^2 it
-# asked 1.3-1.9x the sweeps that the production chains' own ESS shows enough under pressure
+# asked 1.3-2.0x the sweeps that the production chains' own ESS shows enough under pressure
 # (docs/statistics.md, "How long R-hat needs"). Where it reaches the cap, the first round stops
 # at this share of it and leaves the rest to the second round, which plans from the production
 # chains themselves.
