@@ -27,6 +27,7 @@ from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
 from .io import git_commit, provenance, write_atomic, write_text_atomic
 from .response import (
+    FIRST_ROUND_SHARE,
     PrecisionTarget,
     chain_summary,
     join_extension,
@@ -110,9 +111,12 @@ def plan_job(run: Run, pilots: list[str], out: str) -> None:
         plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
                            run.sweeps, int(run.max_sweeps), run.batches, run.target_ess, run.max_work)
         convergence = f", ESS {run.target_ess} and R-hat (95%)" if run.target_ess else ""
+        note = CAPPED if plan["cap_hit"] else ""
+        if plan["required_sweeps"] > plan["first_round_cap"]:
+            note += f" (the first round stops at {FIRST_ROUND_SHARE} of the cap; the second round has the rest)"
         log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
                  run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
-                 plan["required_sweeps"], plan["sweeps"], CAPPED if plan["cap_hit"] else "")
+                 plan["required_sweeps"], plan["sweeps"], note)
     else:
         plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
     write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
