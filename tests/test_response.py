@@ -168,6 +168,26 @@ def test_extension_round_is_empty_for_good_chains_and_sized_for_bad_ones():
     assert capped["extra_sweeps"] == 100 and capped["cap_hit"]
 
 
+def test_the_second_round_plans_r_hat_from_each_tests_own_series(monkeypatch):
+    """The second round reads the bulk R-hat's noise from the batch means' ESS and the tail's
+    from the folded scores' ESS, not the bulk ESS for both (what the first round must use)."""
+    import hexresponse.response as response
+    from hexresponse.response import chain_summary
+    case = Case.build(3, 2.0, 0.0, 1.0)
+    bad = _chains(case, [0.0, 0.0, 0.0, 0.2])
+    seen = []
+
+    def recording(ess_bulk, sweeps, chains, batches, passing, ess_folded=None):
+        seen.append((np.asarray(ess_bulk), ess_folded))
+        return 0.0
+    monkeypatch.setattr(response, "sweeps_for_rhat", recording)
+    plan_extension(case, bad, PrecisionTarget(abs_err=1.0), 1.0, 1, 10 ** 6, ess_wanted=1.0)
+    s = chain_summary(bad, case)
+    (bulk, folded), = seen
+    assert np.array_equal(bulk, s.ess_means[s.informative])
+    assert folded is not None and np.array_equal(folded, s.ess_folded[s.informative])
+
+
 def test_an_extension_joins_its_chain_as_one_longer_chain():
     case = Case.build(3, 2.0, 0.0, 1.0)
     pk = case.packing

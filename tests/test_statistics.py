@@ -157,7 +157,7 @@ def test_rhat_failure_model_against_simulated_chains(rho):
 def test_rhat_failure_from_its_own_series_ess_counts_the_failures_of_3000_grains(lags):
     """The second round's model: the bulk R-hat's noise from the batch means' ESS, the tail's
     from the folded scores' ESS (`ChainSummary.ess_means`, `ess_folded`). On 3000 grains of 4
-    chains x 1024 draws it predicts how many grains pass R-hat's 99th percentile (30) to within
+    chains x 1024 draws it predicts how many grains exceed R-hat's 99th percentile (30) to within
     a factor 1.6, for AR(1) draws and for draws whose correlation turns negative, as the
     billiard flow's do (rho = 0.43, -0.14, -0.26 at lags 1-3 here). Geyer's bulk ESS, which
     stops at the first negative pair of lags and serves for both tests (what the first round
