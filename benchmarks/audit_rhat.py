@@ -26,16 +26,11 @@ from hexresponse.statistics import (
     RHAT_PASS,
     _folded_scores,
     _rhat_classic,
+    _rhat_failure,
     _split_chains,
     _z_scale,
-    rhat_failure,
     sweeps_for_rhat,
 )
-
-
-def _one_test(ess, chains: int, batches: int, limit: float) -> float:
-    """Grains predicted above `limit` in one of the two tests (`rhat_failure` counts both)."""
-    return 0.5 * float(rhat_failure(ess, chains, batches, limit, ess_folded=ess).sum())
 
 
 def main(results: Path, limit: float) -> int:
@@ -63,7 +58,8 @@ def main(results: Path, limit: float) -> int:
         own = max(sweeps_for_rhat(ess_means, sweeps, C, B, RHAT_PASS, ess_folded), floor)
         seconds = sum(float(ds.attrs["cpu_seconds"]) for ds in chains)
         cpu += seconds * np.array([1.0, one / sweeps, own / sweeps])
-        counts = [_one_test(ess, C, B, limit) for ess in (ess_bulk, ess_means, ess_folded)]
+        # grains predicted above `limit` in one test: the estimator `rhat_failure` sums over two
+        counts = [float(_rhat_failure(ess, B // 2, 2 * C, limit).sum()) for ess in (ess_bulk, ess_means, ess_folded)]
         print(f"| {folder.name} | {sweeps} | {np.sum(bulk > limit)} | {counts[0]:.1f} | {counts[1]:.1f} | "
               f"{np.sum(tail > limit)} | {counts[0]:.1f} | {counts[2]:.1f} | {one:.0f} | {own:.0f} |", flush=True)
     print(f"\nchains' CPU s: run {cpu[0]:.0f}; at the oracle lengths, one ESS {cpu[1]:.0f}, own ESS {cpu[2]:.0f}")
