@@ -15,7 +15,7 @@ sampling:
   sampler: auto        # metropolis for p2 = 0 (rigid wall), hitandrun otherwise
   chains: 4
   sweeps: 2048         # the shortest production chain
-  burn_in: 1024        # the pilot: half burn-in, half the data the plan reads
+  burn_in: 512         # the pilot: half burn-in, half the data the plan reads
   batches: 1024       # batch means stored per chain, at least: enough for R-hat over thousands of grains
   seed: 2026
   target_abs_err: null # set by the preset (or here, or per case)

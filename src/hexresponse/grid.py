@@ -28,7 +28,9 @@ from .samplers import default_sampler, metropolis_refusal, sampling_problems
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
 TARGET_KEYS = ("target_abs_err", "target_rel_err", "target_ess")  # any of them makes chain lengths planned
-PILOT_BATCHES = 32
+# The pilots' batch means: 16, so that the plan's half (8 per chain) are batches of 32 sweeps
+# at the default burn_in of 512, as long as a few autocorrelation times of the slowest grains.
+PILOT_BATCHES = 16
 
 
 class ConfigError(ValueError):
@@ -76,7 +78,7 @@ class ChainSpec:
 
     @classmethod
     def from_params(cls, p: dict) -> ChainSpec:
-        return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p.get("batches", PILOT_BATCHES)),
+        return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p["batches"]),
                    int(p["seed"]))
 
 
