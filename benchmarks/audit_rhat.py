@@ -9,7 +9,9 @@ both tests (Geyer's bulk ESS, what the first round uses) and with each test's ow
 (the batch means' var / err_within^2 and the folded scores' ESS, what the second round uses).
 Then the sweeps per chain at which every grain passes R-hat <= 1.01 with 95% under each form
 (an oracle: the chains' own ESS, scaled by the sweeps; at least the ESS floor of 400), and the
-chains' CPU at those lengths, summed over the run.
+chains' CPU at those lengths, summed over the run. Last, per packing, the probability that some
+grain fails R-hat <= 1.01 (each test from its own series' ESS) had the chains run SHARES of
+their sweeps: what a shorter first round risks.
 """
 from __future__ import annotations
 
@@ -29,8 +31,11 @@ from hexresponse.statistics import (
     _rhat_failure,
     _split_chains,
     _z_scale,
+    rhat_failure,
     sweeps_for_rhat,
 )
+
+SHARES = (1.0, 0.875, 0.75, 0.6, 0.5)
 
 
 def main(results: Path, limit: float) -> int:
@@ -39,6 +44,7 @@ def main(results: Path, limit: float) -> int:
           "| oracle sweeps, one ESS | oracle sweeps, own ESS |")
     print("|---|---|---|---|---|---|---|---|---|---|")
     cpu = np.zeros(3)
+    risks = []
     for folder in sorted((results / "chains").iterdir()):
         chains = [xr.load_dataset(c) for c in sorted(folder.glob("chain*.nc"))]
         if not chains:
@@ -62,7 +68,13 @@ def main(results: Path, limit: float) -> int:
         counts = [float(_rhat_failure(ess, B // 2, 2 * C, limit).sum()) for ess in (ess_bulk, ess_means, ess_folded)]
         print(f"| {folder.name} | {sweeps} | {np.sum(bulk > limit)} | {counts[0]:.1f} | {counts[1]:.1f} | "
               f"{np.sum(tail > limit)} | {counts[0]:.1f} | {counts[2]:.1f} | {one:.0f} | {own:.0f} |", flush=True)
+        fails = [1.0 - np.prod(1.0 - rhat_failure(ess_means * k, C, B, ess_folded=ess_folded * k)) for k in SHARES]
+        risks.append(f"| {folder.name} | {sweeps} | " + " | ".join(f"{p:.3f}" for p in fails) + " |")
     print(f"\nchains' CPU s: run {cpu[0]:.0f}; at the oracle lengths, one ESS {cpu[1]:.0f}, own ESS {cpu[2]:.0f}")
+    print("\nP(some grain fails R-hat <= 1.01) at a share of the sweeps run (two-series form):\n")
+    print("| packing | sweeps | " + " | ".join(f"x {k}" for k in SHARES) + " |")
+    print("|---|---|" + "---|" * len(SHARES))
+    print("\n".join(risks))
     return 0
 
 

@@ -113,8 +113,11 @@ PLAN_SAFETY = 1.25
 # asked 1.3-2.0x the sweeps that the production chains' own ESS shows enough under pressure
 # (docs/statistics.md, "How long R-hat needs"). Where it reaches the cap, the first round stops
 # at this share of it and leaves the rest to the second round, which plans from the production
-# chains themselves.
-FIRST_ROUND_SHARE = 0.8
+# chains themselves. 0.6: at N = 40 under pressure (quick preset) 3072 of 5014 sweeps, where
+# the production chains' own ESS put P(some grain fails) at 6-22% per packing (0.2-1.2% at
+# 4096, the 0.8 before): about one such packing in two runs takes a second round, which costs
+# less than the 1024 sweeps x 16 chains saved in every run.
+FIRST_ROUND_SHARE = 0.6
 
 
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
