@@ -98,6 +98,45 @@ def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_spac
         assert np.linalg.matrix_rank(np.vstack([wheels, patches])) == null_dim
 
 
+@pytest.mark.parametrize("right_wall", ["rigid", "piston"])
+def test_a_loaded_setup_from_its_baselines_direction_set_is_the_one_built_fresh(tmp_path, right_wall):
+    from hexresponse.grid import ChainSpec
+    from hexresponse.jobs import prepare_job
+    from hexresponse.samplers import load_setup, prepare, save_setup
+    case = Case.build(4, 1.0, 1.0, 3.0, right_wall=right_wall)
+    save_setup(prepare(case.unloaded(), "hitandrun"), tmp_path / "baseline.npz")
+    prepare_job(ChainSpec(case, "hitandrun", 32, 32, 1), tmp_path / "shared.npz", tmp_path / "baseline.npz")
+    prepare_job(ChainSpec(case, "hitandrun", 32, 32, 1), tmp_path / "fresh.npz")
+    shared, fresh = load_setup(case, tmp_path / "shared.npz"), load_setup(case, tmp_path / "fresh.npz")
+    for name in ("indptr", "indices", "values"):
+        assert np.array_equal(getattr(shared.directions, name), getattr(fresh.directions, name))
+    for a, b in zip(shared.directions.groups(), fresh.directions.groups()):
+        assert np.array_equal(a, b)
+    assert (shared.directions.rates, shared.directions.flow) == (fresh.directions.rates, fresh.directions.flow)
+    assert np.array_equal(shared.hull.interior, fresh.hull.interior)  # the hull is the loaded case's own
+    baseline = load_setup(case.unloaded(), tmp_path / "baseline.npz")
+    assert not np.array_equal(shared.hull.interior, baseline.hull.interior)
+
+
+def test_a_setup_lends_its_direction_set_only_where_the_same_forces_can_be_positive():
+    from hexresponse.samplers import prepare
+    from hexresponse.samplers.directions import WALL_RATES
+    from hexresponse.samplers.setups import Setup
+    case = Case.build(4, 1.0, 1.0, 3.0)
+    baseline = prepare(case.unloaded(), "hitandrun")
+    assert prepare(case, "hitandrun", shared=baseline).directions is baseline.directions
+    mask = baseline.hull.positive.copy()
+    mask[np.flatnonzero(mask)[0]] = False  # a hull where one more force is forced to zero
+    other = Setup(type(baseline.hull)(baseline.hull.system, mask, baseline.hull.interior, baseline.hull.margin),
+                  baseline.directions)
+    assert prepare(case, "hitandrun", shared=other).directions is not baseline.directions
+    # friction and benchmark options build their own
+    assert prepare(case, "hitandrun", {"rates": WALL_RATES}, shared=baseline).directions is not baseline.directions
+    friction = Case.build(3, 1.0, 1.0, 3.0, mu=0.3)
+    lent = prepare(friction.unloaded(), "hitandrun")
+    assert prepare(friction, "hitandrun", shared=lent).directions is not lent.directions
+
+
 @pytest.mark.parametrize("sampler", ["metropolis", "hitandrun"])
 def test_a_saved_setup_and_a_continued_pilot_give_the_same_chain_as_a_fresh_one(tmp_path, sampler):
     from hexresponse.samplers import load_setup, prepare, save_setup

@@ -85,9 +85,16 @@ def precision_target(run: Run) -> PrecisionTarget:
     return PrecisionTarget(run.target_abs_err, run.target_rel_err, relative)
 
 
-def prepare_job(spec: ChainSpec, out: str) -> None:
-    """The hull and direction set of one packing, shared by all its pilot and production chains."""
-    save_setup(prepare(spec.case, spec.sampler), out)
+def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) -> None:
+    """The hull and direction set of one packing, shared by all its pilot and production chains;
+    the direction set comes from its baseline's setup where that has the same one."""
+    shared = load_setup(spec.case.unloaded(), baseline_setup) if baseline_setup else None
+    setup = prepare(spec.case, spec.sampler, shared=shared)
+    if shared is not None:
+        log.info("%s: direction set %s", spec.case.describe(),
+                 "taken from the baseline's setup" if setup.directions is shared.directions
+                 else "built (the baseline's does not fit: other forces can be positive)")
+    save_setup(setup, out)
 
 
 START_STAGE = 3  # the seed stream of a chain's dispersed start

@@ -7,6 +7,7 @@ from pathlib import Path
 from hexresponse.figure_registry import FORMATS, wanted
 from hexresponse.grid import ConfigError, all_chain_runs, figure_groups, runs_from_config, width_check_cases
 from hexresponse.layout import Layout
+from hexresponse.samplers import shares_directions
 
 try:
     RUNS = {r.name: r for r in runs_from_config(config)}
@@ -47,6 +48,16 @@ def extension_files(packing):
     if not json.loads(Path(extension_plan(packing)).read_text())["extra_sweeps"]:
         return []
     return expand(rules.extend_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
+
+
+def shared_setup(packing):
+    """The setup whose direction set a packing reuses: its baseline's, for a loaded packing
+    whose sampler shares it (`samplers.shares_directions`); none otherwise."""
+    case = CHAIN_RUNS[packing].case
+    base = case.unloaded().name
+    if case.F == 0 or base not in CHAIN_RUNS or not shares_directions(case, CHAIN_RUNS[packing].sampler):
+        return []
+    return [LAYOUT.setup(base)]
 
 
 def baseline(case):

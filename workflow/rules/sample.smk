@@ -1,13 +1,15 @@
 # One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
 # own, shared by every F of the same (N, P, p1, p2, wall).
-# setup (hull, directions) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain
-# length: fixed, or from the error and ESS targets) -> chain -> extension plan (a second
-# round where the chains missed a target; a checkpoint) -> extension, only where it planned
-# extra sweeps (`extension_files`), so a packing that converged in the first round runs no
-# further job.
+# setup (hull, directions; a loaded packing under pressure takes its baseline's direction
+# set) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain length: fixed, or from
+# the error and ESS targets) -> chain -> extension plan (a second round where the chains
+# missed a target; a checkpoint) -> extension, only where it planned extra sweeps
+# (`extension_files`), so a packing that converged in the first round runs no further job.
 
 
 rule prepare_packing:
+    input:
+        baseline=lambda w: shared_setup(w.packing),
     output:
         LAYOUT.setup(),
     params:

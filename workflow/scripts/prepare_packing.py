@@ -1,6 +1,7 @@
-"""LP and direction set of one packing."""
+"""LP and direction set of one packing (the direction set from its baseline's, where shared)."""
 from hexresponse.grid import ChainSpec
 from hexresponse.jobs import log_to, prepare_job
 
 with log_to(snakemake.log[0]):
-    prepare_job(ChainSpec.from_params(snakemake.params.run), snakemake.output[0])
+    prepare_job(ChainSpec.from_params(snakemake.params.run), snakemake.output[0],
+                snakemake.input.baseline[0] if snakemake.input.baseline else None)

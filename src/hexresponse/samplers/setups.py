@@ -31,15 +31,29 @@ class Setup:
     directions: DirectionSet | None = None
 
 
-def prepare(case: Case, sampler: str, options: dict | None = None) -> Setup:
+def shares_directions(case: Case, sampler: str, options: dict | None = None) -> bool:
+    """Whether `case` may take its direction set from another packing of the same geometry:
+    the frictionless set depends on the equilibrium matrix A and on which forces can be
+    positive, not on the loads, so every F of one (N, P, p1, p2, wall) has the same set
+    wherever the same forces can be positive (`prepare` checks that)."""
+    return sampler == "hitandrun" and not case.mu and not options
+
+
+def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup | None = None) -> Setup:
     """The setup of `case` for `sampler`. `options` choose the hit-and-run directions (rates, the
     moves per direction per sweep by group; without friction flow, the billiard's time per sweep
     and persistence, frame_scales, the length of each kind's rows in its frame, and
     with_v_modes, with_local_modes and with_strip_modes; with friction with_global_modes and
-    with_exchange_modes): the benchmarks use them to measure each kind's gain."""
+    with_exchange_modes): the benchmarks use them to measure each kind's gain. `shared`, the
+    setup of another load on the same geometry, lends its direction set where
+    `shares_directions` allows and the same forces can be positive (the V modes are most of a
+    setup's time: 10 of 11 s at N = 40 under pressure); the result is the same, bit for bit."""
     hull = analyse(case.system)
     directions = None
     options = options or {}
+    if (shared is not None and shared.directions is not None and shares_directions(case, sampler, options)
+            and np.array_equal(shared.hull.positive, hull.positive)):
+        return Setup(hull, shared.directions)
     if sampler == "hitandrun" and case.mu:
         directions = frictional_direction_set(hull, options.get("with_global_modes", True),
                                               rates=options.get("rates"),
