@@ -25,7 +25,7 @@ from .directions import (
 
 @dataclass
 class Setup:
-    """The hull and, for hitandrun, the direction set (about 7 s at N = 40 under pressure)."""
+    """The hull and, for hitandrun, the direction set (about 10 CPU s at N = 40 under pressure)."""
 
     hull: Hull
     directions: DirectionSet | None = None
