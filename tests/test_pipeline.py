@@ -4,6 +4,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -246,3 +247,17 @@ def test_the_extended_grid_is_valid_and_adds_n60_and_n80():
     added = {(r.case.N, r.case.p2) for r in runs if r.case.N > 40}
     assert added == {(60, 0.0), (80, 0.0), (60, 1.0), (80, 1.0)}
     assert config["results_dir"] != yaml.safe_load((ROOT / "config" / "config.yaml").read_text())["results_dir"]
+
+
+@pytest.mark.parametrize("config", [CI, PAPER], ids=["ci", "paper"])
+def test_the_fig1_state_settings_make_a_chain_spec_and_the_ci_state_samples(tmp_path, config):
+    import xarray as xr
+
+    from hexresponse.jobs import state_job
+    params = config["figures"]["fig1"]
+    spec = ChainSpec.from_params(params)  # the rule's params name no batches
+    assert (spec.case.N, spec.burn_in) == (params["N"], params["burn_in"])
+    if config is CI:
+        state_job(spec, int(params["sweeps"]), tmp_path / "state.nc")
+        state = xr.load_dataset(tmp_path / "state.nc")["f"].values
+        assert np.abs(spec.case.system.A @ state - spec.case.system.b).max() < 1e-9

@@ -78,7 +78,8 @@ class ChainSpec:
 
     @classmethod
     def from_params(cls, p: dict) -> ChainSpec:
-        return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p["batches"]),
+        # Fig 1's state settings name no batches (its chain keeps only its last state)
+        return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p.get("batches", PILOT_BATCHES)),
                    int(p["seed"]))
 
 
