@@ -4,6 +4,12 @@ cores: 2
 # the greedy scheduler: the default ILP solves a linear program each time a core frees up;
 # greedy ran the CI grid in 241 s of wall (461 s CPU) against 285 s (550 s) with ILP, one run after the other
 scheduler: greedy
+# snakemake's rate limit (default 100/1s) makes every pass of its scheduler arm a timer that
+# wakes it again after the timespan, and every job that ends starts one more such chain. By the
+# middle of the quick grid the main process spent 23-30% of a core, most of it starting those
+# timers' threads (py-spy), and 300 CPU s over a 29-minute run. The same rate over 100 s wakes
+# it 100x less often.
+max-jobs-per-timespan: "10000/100s"
 rerun-incomplete: true
 printshellcmds: true
 show-failed-logs: true
