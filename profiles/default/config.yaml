@@ -7,9 +7,10 @@ scheduler: greedy
 # snakemake's rate limit (default 100/1s) makes every pass of its scheduler arm a timer that
 # wakes it again after the timespan, and every job that ends starts one more such chain. By the
 # middle of the quick grid the main process spent 23-30% of a core, most of it starting those
-# timers' threads (py-spy), and 300 CPU s over a 29-minute run. The same rate over 100 s wakes
-# it 100x less often.
-max-jobs-per-timespan: "10000/100s"
+# timers' threads (py-spy), and 300 CPU s over a 29-minute run. The timers are not daemons, so
+# snakemake exits only when the last one fires: 10000/100s held the quick grid 101 s after its
+# last job. The same rate over 10 s wakes it 10x less often than the default and waits <= 10 s.
+max-jobs-per-timespan: "1000/10s"
 rerun-incomplete: true
 printshellcmds: true
 show-failed-logs: true
