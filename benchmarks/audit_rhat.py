@@ -35,7 +35,7 @@ from hexresponse.statistics import (
     sweeps_for_rhat,
 )
 
-SHARES = (1.0, 0.875, 0.75, 0.6, 0.5)
+SHARES = (1.0, 0.875, 0.75, 0.7, 0.6, 0.5)
 
 
 def main(results: Path, limit: float) -> int:

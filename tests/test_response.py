@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 
 from hexresponse.case import Case
 from hexresponse.response import (
+    BILLIARD_RHAT_SHARE,
     FIRST_ROUND_SHARE,
     PLAN_SAFETY,
     NotConvergedWarning,
@@ -154,6 +155,29 @@ def test_plan_sweeps_plans_for_rhat_to_pass_on_every_grain():
     plan = plan_sweeps(case, pilots, PrecisionTarget(), 1.0, 1, 32, 10 ** 6, 1024, ess_wanted=1.0)
     planned_ess = plan["required_sweeps"] / n_used * (8 * n_used)
     assert 700 <= planned_ess <= 4000
+
+
+def test_the_first_round_plans_the_billiards_rhat_at_its_share_and_nothing_else():
+    """The same pilots labelled hit-and-run (frictionless) plan R-hat at BILLIARD_RHAT_SHARE of
+    what they plan labelled Metropolis, or with friction; an error target that binds plans the
+    same either way."""
+    case = Case.build(3, 1.0, 1.0, 2.0, P=5)
+    frictional = Case.build(3, 1.0, 1.0, 2.0, P=5, mu=0.3)
+    pilots = _chains(case, [0.0] * 8, B=64, size=20)
+
+    def plan(sampler, target=None, on=case):
+        labelled = [ds.assign_attrs(sampler=sampler) for ds in pilots]
+        return plan_sweeps(on, labelled, target or PrecisionTarget(), 1.0, 1, 32, 10 ** 7, 1024, ess_wanted=1.0)
+
+    whole = plan("metropolis")
+    billiard = plan("hitandrun")
+    assert whole["rhat_share"] == 1.0 and billiard["rhat_share"] == BILLIARD_RHAT_SHARE < 1.0
+    assert billiard["required_sweeps"] == pytest.approx(BILLIARD_RHAT_SHARE * whole["required_sweeps"])
+    assert plan("hitandrun", on=frictional)["required_sweeps"] == pytest.approx(whole["required_sweeps"])
+    # an error target 10x tighter than the pilots' error needs ~100x their sweeps, far past R-hat's need
+    tight = PrecisionTarget(abs_err=float(pilots[0]["W_var"].max()) ** 0.5 / np.sqrt(8 * 32 * 20) / 10)
+    assert plan("hitandrun", tight)["required_sweeps"] == pytest.approx(plan("metropolis", tight)["required_sweeps"])
+    assert plan("metropolis", tight)["required_sweeps"] > 10 * whole["required_sweeps"]
 
 
 def test_extension_round_is_empty_for_good_chains_and_sized_for_bad_ones():

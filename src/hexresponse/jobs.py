@@ -121,6 +121,8 @@ def plan_job(run: Run, pilots: list[str], out: str) -> None:
         note = CAPPED if plan["cap_hit"] else ""
         if plan["required_sweeps"] > plan["first_round_cap"]:
             note += f" (the first round stops at {FIRST_ROUND_SHARE} of the cap; the second round has the rest)"
+        if run.target_ess and plan["rhat_share"] < 1.0:
+            note += f" (R-hat at {plan['rhat_share']} of the pilots' estimate, which errs long for this sampler)"
         log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
                  run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
                  plan["required_sweeps"], plan["sweeps"], note)

@@ -118,17 +118,34 @@ PLAN_SAFETY = 1.25
 # 4096, the 0.8 before): about one such packing in two runs takes a second round, which costs
 # less than the 1024 sweeps x 16 chains saved in every run.
 FIRST_ROUND_SHARE = 0.6
+# The same plan errs long everywhere under pressure, not only at the cap. On the production
+# chains of the quick run of 2026-12-18, 11:11 (benchmarks/audit_rhat.py), the sweeps at which
+# every grain passes with 95% from each test's own ESS were 0.53-0.61 of the first round's
+# R-hat need at all twelve uncapped pressure packings (N = 20 and 30), and 0.43-0.45 of it at
+# N = 40: the billiard's batch means anticorrelate at a few lags, which the pilots' one ESS
+# cannot see ("How long R-hat needs"). So for the frictionless billiard (hit-and-run) the first
+# round plans R-hat at this share of that need; the error and ESS targets keep their plans, and
+# the second round, planned from the production chains, takes a packing that still misses. At
+# 0.7 of their sweeps those chains give P(some grain fails) = 0.1-1.2% per N = 20-30 packing,
+# about 6% over the twelve. Metropolis (p2 = 0) needed 0.83-0.93 of its plan: it keeps all.
+BILLIARD_RHAT_SHARE = 0.7
+
+
+def rhat_plan_share(case: Case, sampler: str) -> float:
+    """The share of the pilots' R-hat need that the first round plans (`BILLIARD_RHAT_SHARE`
+    where it was measured: hit-and-run without friction; else all of it)."""
+    return BILLIARD_RHAT_SHARE if sampler == "hitandrun" and not case.mu else 1.0
 
 
 def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares: int, ess_wanted: float | None,
                    ess_of_data: np.ndarray, chains: int, batches: int,
-                   rhat_ess: tuple[np.ndarray, np.ndarray | None] | None = None) -> float:
+                   rhat_ess: tuple[np.ndarray, np.ndarray | None] | None = None, rhat_share: float = 1.0) -> float:
     """Sweeps per chain at which the merged chains meet the error target (with PLAN_SAFETY)
     and the ESS target on every grain, and, with an ESS target, every grain's R-hat passes
     with probability RHAT_PASS once they have mixed (`statistics.sweeps_for_rhat`, for
     `chains` chains of `batches` batches, from the ESS of R-hat's bulk and tail series
-    `rhat_ess`, or from `ess_of_data` for both). Errors scale as 1/sqrt(n) and ESS as n, from
-    data of n_data sweeps per chain."""
+    `rhat_ess`, or from `ess_of_data` for both; `rhat_share` of that length). Errors scale as
+    1/sqrt(n) and ESS as n, from data of n_data sweeps per chain."""
     need = 0.0
     if target.active:
         W_target = target.G_err_wanted(s.mean / F_ref) * F_ref / np.sqrt(shares)
@@ -142,8 +159,8 @@ def _sweeps_needed(s, n_data: int, target: PrecisionTarget, F_ref: float, shares
             need = max(need, float(ess_wanted / max(ess.min(), 1e-9)) * n_data)
         # planning for convergence: R-hat too (a bare error target, as in CI, plans error alone)
         bulk, folded = rhat_ess or (ess_of_data, None)
-        need = max(need, sweeps_for_rhat(bulk[s.informative], n_data, chains, batches, RHAT_PASS,
-                                         None if folded is None else folded[s.informative]))
+        need = max(need, rhat_share * sweeps_for_rhat(bulk[s.informative], n_data, chains, batches, RHAT_PASS,
+                                                      None if folded is None else folded[s.informative]))
     return need
 
 
@@ -175,18 +192,21 @@ def plan_sweeps(case: Case, pilots: list[xr.Dataset], target: PrecisionTarget, F
     when a loaded and an unloaded W share it). From the second half of the pilots (the first
     is burn-in): err(n) = err_pilot * sqrt(n_pilot / n), err = max(within-chain batch means,
     spread of chain means), as in the merge, and ESS(n) = ESS_pilot * n / n_pilot with the
-    pilot's ESS = var(W) / err^2 (the spread of the chains counts). Returns the sweeps (the need,
-    at least min_sweeps and at most the cap, rounded up by `chain_layout`), the batches they are
-    stored in, the sweeps needed, and whether the cap binds.
+    pilot's ESS = var(W) / err^2 (the spread of the chains counts); R-hat's length from the same
+    ESS, times `rhat_plan_share`. Returns the sweeps (the need, at least min_sweeps and at most
+    the cap, rounded up by `chain_layout`), the batches they are stored in, the sweeps needed,
+    and whether the cap binds.
     """
     s, n_pilot = pilot_summary(case, pilots)
-    need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches)
+    share = rhat_plan_share(case, str(pilots[0].attrs.get("sampler", "")))
+    need = _sweeps_needed(s, n_pilot, target, F_ref, shares, ess_wanted, s.ess, len(pilots), batches,
+                          rhat_share=share)
     cap = max(sweep_cap(pilots[0], max_sweeps, max_work), min_sweeps)
     first_round_cap = max(int(FIRST_ROUND_SHARE * cap), min_sweeps)
     batch_size, n_batches = chain_layout(int(np.ceil(min(max(need, min_sweeps), first_round_cap))), batches)
     return {"sweeps": batch_size * n_batches, "batches": n_batches, "required_sweeps": need,
             "cap_hit": bool(need > cap), "cap": int(cap), "first_round_cap": int(first_round_cap),
-            "pilot_sweeps_used": int(n_pilot)}
+            "pilot_sweeps_used": int(n_pilot), "rhat_share": share}
 
 
 def chain_layout(sweeps: int, batches: int) -> tuple[int, int]:
