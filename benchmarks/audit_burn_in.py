@@ -51,7 +51,8 @@ def main(results: Path, config: Path) -> int:
     runs = all_chain_runs(runs_from_config(yaml.safe_load(config.read_text()), feasibility=False))
     burn, plans = [], []
     for folder in sorted((results / "chains").iterdir()):
-        pilot_files, chain_files = sorted(folder.glob("pilot*.nc")), sorted(folder.glob("chain*.nc"))
+        pilot_files = sorted(folder.glob("pilots/pilot*.nc")) or sorted(folder.glob("pilot*.nc"))
+        chain_files = sorted(folder.glob("chain*.nc"))
         run = runs.get(folder.name)
         if not (pilot_files and chain_files and run):
             continue

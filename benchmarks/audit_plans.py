@@ -30,7 +30,7 @@ def main(results: Path) -> int:
           "| measured bulk ESS | measured var/err^2 |")
     print("|---|---|---|---|---|---|---|")
     for folder in sorted((results / "chains").iterdir()):
-        pilots = sorted(folder.glob("pilot*.nc"))
+        pilots = (sorted(folder.glob("pilots/pilot*.nc")) or sorted(folder.glob("pilot*.nc")))
         chains = sorted(folder.glob("chain*.nc"))
         if not (pilots and chains):
             continue

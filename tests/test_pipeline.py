@@ -261,3 +261,39 @@ def test_the_fig1_state_settings_make_a_chain_spec_and_the_ci_state_samples(tmp_
         state_job(spec, int(params["sweeps"]), tmp_path / "state.nc")
         state = xr.load_dataset(tmp_path / "state.nc")["f"].values
         assert np.abs(spec.case.system.A @ state - spec.case.system.b).max() < 1e-9
+
+
+def test_the_pilots_of_a_packing_come_out_in_one_folder_or_not_at_all(tmp_path, monkeypatch):
+    """The setup's job runs every chain's pilot into one folder. A chain's pilot depends on its
+    own index only (its seed stream and dispersed start), so chain 1 gives the same bits among
+    three pilots as among two; a pilot that fails leaves no folder and keeps the old one."""
+    import xarray as xr
+
+    from hexresponse import jobs
+    from hexresponse.case import Case
+    from hexresponse.layout import Layout
+
+    spec = ChainSpec(Case.build(3, 1.0, 1.0, 2.0, P=5), "hitandrun", 64, 16, 1)
+    jobs.prepare_job(spec, tmp_path / "setup.npz")
+    jobs.pilots_job(spec, 3, tmp_path / "setup.npz", tmp_path / "three")
+    jobs.pilots_job(spec, 2, tmp_path / "setup.npz", tmp_path / "two")
+    assert sorted(p.name for p in (tmp_path / "three").iterdir()) == ["pilot0.nc", "pilot1.nc", "pilot2.nc"]
+    one_of_three = xr.load_dataset(Layout.pilot_in(str(tmp_path / "three"), 1))
+    one_of_two = xr.load_dataset(Layout.pilot_in(str(tmp_path / "two"), 1))
+    assert np.array_equal(one_of_three["W_batch"].values, one_of_two["W_batch"].values, equal_nan=True)
+    assert np.array_equal(one_of_three["state"].values, one_of_two["state"].values)
+    assert not np.array_equal(one_of_three["state"].values,
+                              xr.load_dataset(Layout.pilot_in(str(tmp_path / "three"), 0))["state"].values)
+
+    real = jobs.sample_chain
+
+    def fails_on_chain_2(*args, **kwargs):
+        if args[6] == 2:
+            raise RuntimeError("killed")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(jobs, "sample_chain", fails_on_chain_2)
+    with pytest.raises(RuntimeError, match="killed"):
+        jobs.pilots_job(spec, 3, tmp_path / "setup.npz", tmp_path / "two")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["setup.npz", "three", "two"]
+    assert sorted(p.name for p in (tmp_path / "two").iterdir()) == ["pilot0.nc", "pilot1.nc"]

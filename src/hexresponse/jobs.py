@@ -1,7 +1,8 @@
 """The bodies of the workflow's jobs; each script under workflow/scripts calls one of them.
 
-Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilot_job`
-(burn_in sweeps from a dispersed start, per chain) -> `plan_job` (the chain length, from the
+Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilots_job`
+(burn_in sweeps from a dispersed start, per chain; in the same job as the setup, since a
+job's start-up was most of a pilot's job time) -> `plan_job` (the chain length, from the
 error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
 `extension_plan_job` (the second planning round, and the production chains' summary) ->
 `extension_job` (per chain, where that round planned extra sweeps). Then, per case, `merge_job`
@@ -25,7 +26,8 @@ from .case import Case
 from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
-from .io import git_commit, provenance, write_atomic, write_text_atomic
+from .io import atomic_directory, git_commit, provenance, write_atomic, write_text_atomic
+from .layout import Layout
 from .response import (
     FIRST_ROUND_SHARE,
     PrecisionTarget,
@@ -100,15 +102,17 @@ def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) ->
 START_STAGE = 3  # the seed stream of a chain's dispersed start
 
 
-def pilot_job(spec: ChainSpec, chain: int, setup: str, out: str) -> None:
-    """The pilot: burn_in sweeps from a dispersed start (a random point far from the centre,
-    different per chain, so that R-hat sees a mode the burn-in did not forget); it burns the
-    chain in and plans its length."""
+def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:
+    """The pilots of every chain, into the folder `out`: burn_in sweeps each from a dispersed
+    start (a random point far from the centre, different per chain, so that R-hat sees a mode
+    the burn-in did not forget); they burn the chains in and plan their length."""
     stored = load_setup(spec.case, setup)
-    start = dispersed_point(stored.hull, np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, START_STAGE)))
-    ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
-                      setup=stored, start=start)
-    write_atomic(ds, out)
+    with atomic_directory(out) as folder:
+        for chain in range(chains):
+            rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, START_STAGE))
+            ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
+                              setup=stored, start=dispersed_point(stored.hull, rng))
+            write_atomic(ds, Layout.pilot_in(str(folder), chain))
 
 
 def plan_job(run: Run, pilots: list[str], out: str) -> None:

@@ -54,8 +54,17 @@ class Layout:
     def setup(self, packing: str = "{packing}") -> str:
         return self._path("chains", packing, "setup.npz")
 
+    def pilots(self, packing: str = "{packing}") -> str:
+        """The folder of a packing's pilots (one job writes them all)."""
+        return self._path("chains", packing, "pilots")
+
     def pilot(self, packing: str = "{packing}", chain="{chain}") -> str:
-        return self._path("chains", packing, f"pilot{chain}.nc")
+        return self.pilot_in(self.pilots(packing), chain)
+
+    @staticmethod
+    def pilot_in(pilots: str, chain) -> str:
+        """Chain `chain`'s pilot in the folder `pilots`."""
+        return f"{pilots}/pilot{chain}.nc"
 
     def plan(self, packing: str = "{packing}") -> str:
         return self._path("chains", packing, "plan.json")

@@ -26,10 +26,6 @@ wildcard_constraints:
     chain=r"\d+",
 
 
-def pilot_files(packing):
-    return expand(rules.sample_pilot.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
-
-
 def chain_files(packing):
     return expand(rules.sample_chain.output[0], packing=packing, chain=range(CHAIN_RUNS[packing].chains))
 
@@ -98,6 +94,13 @@ def _minutes(seconds):
 def setup_resources():
     return dict(mem_mb=lambda w: int(COSTS[w.packing].setup_mb) + 1,
                 runtime=lambda w: _minutes(COSTS[w.packing].setup_seconds))
+
+
+def prepare_resources():
+    """The setup, then every chain's pilot in the same process."""
+    return dict(mem_mb=lambda w: int(max(COSTS[w.packing].setup_mb, COSTS[w.packing].chain_mb)) + 1,
+                runtime=lambda w: _minutes(COSTS[w.packing].setup_seconds + CHAIN_RUNS[w.packing].chains
+                                           * CHAIN_RUNS[w.packing].burn_in * COSTS[w.packing].sweep_seconds))
 
 
 def chain_resources(sweeps):

@@ -1,8 +1,10 @@
-# One job per (packing, chain) and stage; unloaded baselines (F = 0) are packings of their
-# own, shared by every F of the same (N, P, p1, p2, wall).
+# One job per (packing, chain) and stage, but one for the setup and pilots of a packing;
+# unloaded baselines (F = 0) are packings of their own, shared by every F of the same
+# (N, P, p1, p2, wall).
 # setup (hull, directions; a loaded packing under pressure takes its baseline's direction
-# set) -> pilot (burn_in sweeps from a dispersed start) -> plan (chain length: fixed, or from
-# the error and ESS targets) -> chain -> extension plan (a second round where the chains
+# set) and pilots (burn_in sweeps per chain from dispersed starts; in the setup's job, since a
+# job's start-up, about 1.7 s, was most of a pilot job's time) -> plan (chain length: fixed, or
+# from the error and ESS targets) -> chain -> extension plan (a second round where the chains
 # missed a target; a checkpoint) -> extension, only where it planned extra sweeps
 # (`extension_files`), so a packing that converged in the first round runs no further job.
 
@@ -11,39 +13,24 @@ rule prepare_packing:
     input:
         baseline=lambda w: shared_setup(w.packing),
     output:
-        LAYOUT.setup(),
+        setup=LAYOUT.setup(),
+        pilots=directory(LAYOUT.pilots()),
     params:
         run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
+        chains=lambda w: CHAIN_RUNS[w.packing].chains,
     log:
         LAYOUT.log("sample", "{packing}/setup"),
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/setup")
     resources:
-        **setup_resources(),
+        **prepare_resources(),
     script:
         "../scripts/prepare_packing.py"
 
 
-rule sample_pilot:
-    input:
-        setup=rules.prepare_packing.output[0],
-    output:
-        LAYOUT.pilot(),
-    params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
-    log:
-        LAYOUT.log("sample", "{packing}/pilot{chain}"),
-    benchmark:
-        LAYOUT.benchmark("sample", "{packing}/pilot{chain}")
-    resources:
-        **chain_resources(lambda run: run.burn_in),
-    script:
-        "../scripts/sample_pilot.py"
-
-
 rule plan_chains:
     input:
-        pilots=lambda w: pilot_files(w.packing),
+        pilots=rules.prepare_packing.output.pilots,
     output:
         LAYOUT.plan(),
     params:
@@ -58,8 +45,8 @@ rule plan_chains:
 
 rule sample_chain:
     input:
-        setup=rules.prepare_packing.output[0],
-        pilot=rules.sample_pilot.output[0],
+        setup=rules.prepare_packing.output.setup,
+        pilots=rules.prepare_packing.output.pilots,
         plan=rules.plan_chains.output[0],
     output:
         LAYOUT.chain(),
@@ -93,7 +80,7 @@ checkpoint plan_extension:
 
 rule extend_chain:
     input:
-        setup=rules.prepare_packing.output[0],
+        setup=rules.prepare_packing.output.setup,
         chain=rules.sample_chain.output[0],
         plan=rules.plan_extension.output.plan,
     output:

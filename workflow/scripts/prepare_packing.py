@@ -1,7 +1,9 @@
-"""LP and direction set of one packing (the direction set from its baseline's, where shared)."""
+"""LP and direction set of one packing (the direction set from its baseline's, where shared),
+then the pilots of its chains."""
 from hexresponse.grid import ChainSpec
-from hexresponse.jobs import log_to, prepare_job
+from hexresponse.jobs import log_to, pilots_job, prepare_job
 
 with log_to(snakemake.log[0]):
-    prepare_job(ChainSpec.from_params(snakemake.params.run), snakemake.output[0],
-                snakemake.input.baseline[0] if snakemake.input.baseline else None)
+    spec = ChainSpec.from_params(snakemake.params.run)
+    prepare_job(spec, snakemake.output.setup, snakemake.input.baseline[0] if snakemake.input.baseline else None)
+    pilots_job(spec, int(snakemake.params.chains), snakemake.output.setup, snakemake.output.pilots)

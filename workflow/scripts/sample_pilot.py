@@ -1,7 +1,0 @@
-"""Run the pilot of one chain."""
-from hexresponse.grid import ChainSpec
-from hexresponse.jobs import log_to, pilot_job
-
-with log_to(snakemake.log[0]):
-    pilot_job(ChainSpec.from_params(snakemake.params.run), int(snakemake.wildcards.chain), snakemake.input.setup,
-              snakemake.output[0])
