@@ -19,7 +19,7 @@ figures: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
 
 # docs/findings.md: the claims page of the paper grid under the paper preset (every case
-# converged, every G error <= 0.005; about 31 min here from nothing), regenerated from its results
+# converged, every G error <= 0.005; about 27 min here from nothing), regenerated from its results
 findings: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --config preset=paper
 	cp results/analysis/findings.md docs/findings.md
