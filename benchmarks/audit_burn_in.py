@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 import yaml
+from _table import print_table
 
 from hexresponse.case import Case
 from hexresponse.grid import all_chain_runs, runs_from_config
@@ -75,14 +76,10 @@ def main(results: Path, config: Path) -> int:
             needs.append(f"{plan['required_sweeps']:.0f}")
         plans.append(f"| {folder.name} | " + " | ".join(needs) + " |")
     starts = range(0, CUTS[0], WINDOW)
-    print("Mean z^2 over the fluctuating grains (largest in brackets), by window of the pilots:\n")
-    print("| packing | production windows | " + " | ".join(f"[{s}, {s + WINDOW})" for s in starts) + " |")
-    print("|---|---|" + "---|" * len(starts))
-    print("\n".join(burn))
-    print("\nSweeps per chain the first round plans, from pilots of:\n")
-    print("| packing | " + " | ".join(f"{c} ({c // 2} data)" for c in CUTS) + " |")
-    print("|---|" + "---|" * len(CUTS))
-    print("\n".join(plans))
+    print_table("Mean z^2 over the fluctuating grains (largest in brackets), by window of the pilots:",
+                ["packing", "production windows"] + [f"[{s}, {s + WINDOW})" for s in starts], burn)
+    print_table("Sweeps per chain the first round plans, from pilots of:",
+                ["packing"] + [f"{c} ({c // 2} data)" for c in CUTS], plans)
     return 0
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from _table import print_table
 
 from hexresponse.case import Case
 from hexresponse.response import chain_summary
@@ -71,10 +72,8 @@ def main(results: Path, limit: float) -> int:
         fails = [1.0 - np.prod(1.0 - rhat_failure(ess_means * k, C, B, ess_folded=ess_folded * k)) for k in SHARES]
         risks.append(f"| {folder.name} | {sweeps} | " + " | ".join(f"{p:.3f}" for p in fails) + " |")
     print(f"\nchains' CPU s: run {cpu[0]:.0f}; at the oracle lengths, one ESS {cpu[1]:.0f}, own ESS {cpu[2]:.0f}")
-    print("\nP(some grain fails R-hat <= 1.01) at a share of the sweeps run (two-series form):\n")
-    print("| packing | sweeps | " + " | ".join(f"x {k}" for k in SHARES) + " |")
-    print("|---|---|" + "---|" * len(SHARES))
-    print("\n".join(risks))
+    print_table("P(some grain fails R-hat <= 1.01) at a share of the sweeps run (two-series form):",
+                ["packing", "sweeps"] + [f"x {k}" for k in SHARES], risks)
     return 0
 
 

@@ -91,11 +91,6 @@ def _minutes(seconds):
     return max(10, int(2 * seconds / 60) + 1)
 
 
-def setup_resources():
-    return dict(mem_mb=lambda w: int(COSTS[w.packing].setup_mb) + 1,
-                runtime=lambda w: _minutes(COSTS[w.packing].setup_seconds))
-
-
 def prepare_resources():
     """The setup, then every chain's pilot in the same process."""
     return dict(mem_mb=lambda w: int(max(COSTS[w.packing].setup_mb, COSTS[w.packing].chain_mb)) + 1,

@@ -3,7 +3,7 @@
 # (N, P, p1, p2, wall).
 # setup (hull, directions; a loaded packing under pressure takes its baseline's direction
 # set) and pilots (burn_in sweeps per chain from dispersed starts; in the setup's job, since a
-# job's start-up, about 1.7 s, was most of a pilot job's time) -> plan (chain length: fixed, or
+# job's start-up, about 1.5 s, was most of a pilot job's time) -> plan (chain length: fixed, or
 # from the error and ESS targets) -> chain -> extension plan (a second round where the chains
 # missed a target; a checkpoint) -> extension, only where it planned extra sweeps
 # (`extension_files`), so a packing that converged in the first round runs no further job.
