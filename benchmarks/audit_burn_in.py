@@ -1,6 +1,7 @@
 """How much of a pilot is burn-in, and how the plan changes with a shorter pilot, per packing.
 
-Run by hand, on the results of a finished run (its pilots of 1024 sweeps):
+Run by hand, on the results of a finished run (pilots of any length; the tables of
+docs/statistics.md are from pilots of 1024 sweeps):
     .venv/bin/python benchmarks/audit_burn_in.py [results] [config]
 1. Burn-in. For windows of 256 sweeps of the pilots (which start at dispersed points), the
    4-chain mean of each grain's W against the production chains' mean, in units of the spread
@@ -9,9 +10,9 @@ Run by hand, on the results of a finished run (its pilots of 1024 sweeps):
    grains, and its largest value. A window that has forgotten its start has a mean z^2 of
    about (k - 1) / (k - 3) for k production windows (1.15 for 16), and no larger; a start
    that is still remembered shows as a larger mean.
-2. The plan. `response.plan_sweeps` again, from the same pilots cut to their first 768 and
-   512 sweeps (its second half, as it reads, is then 384 and 256 sweeps of data), against the
-   plan from all 1024. The batches stay the pilots' (32 sweeps each).
+2. The plan. `response.plan_sweeps` again, from the same pilots cut to their first 3/4 and
+   1/2 (its second half, as it reads, is then 3/8 and 1/4 of the pilot), against the plan from
+   the whole pilot. The batches stay the pilots'.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from hexresponse.jobs import precision_target
 from hexresponse.response import plan_sweeps
 
 WINDOW = 256
-CUTS = (1024, 768, 512)
+CUTS = (1.0, 0.75, 0.5)  # shares of the pilot
 
 
 def _z2(pilot_W: np.ndarray, pilot_batch: int, chain_W: np.ndarray, chain_batch: int, fluctuating: np.ndarray):
@@ -68,18 +69,19 @@ def main(results: Path, config: Path) -> int:
                               int(chains[0].attrs["batch_size"]), W_var > 1e-12)
         burn.append(f"| {folder.name} | {n_windows} | " + " | ".join(f"{m:.2f} ({x:.0f})" for _, m, x in rows) + " |")
         pilot_batch = int(pilots[0].attrs["batch_size"])
+        length = pilots[0].sizes["batch"] * pilot_batch
         needs = []
-        for sweeps in CUTS:
-            cut = [p.isel(batch=slice(0, sweeps // pilot_batch)) for p in pilots]
+        for share in CUTS:
+            cut = [p.isel(batch=slice(0, int(share * length) // pilot_batch)) for p in pilots]
             plan = plan_sweeps(case, cut, precision_target(run), float(run.F_ref or case.F), run.shares, run.sweeps,
                                int(run.max_sweeps), run.batches, run.target_ess, run.max_work)
             needs.append(f"{plan['required_sweeps']:.0f}")
         plans.append(f"| {folder.name} | " + " | ".join(needs) + " |")
-    starts = range(0, CUTS[0], WINDOW)
+    starts = range(0, length, WINDOW)
     print_table("Mean z^2 over the fluctuating grains (largest in brackets), by window of the pilots:",
                 ["packing", "production windows"] + [f"[{s}, {s + WINDOW})" for s in starts], burn)
     print_table("Sweeps per chain the first round plans, from pilots of:",
-                ["packing"] + [f"{c} ({c // 2} data)" for c in CUTS], plans)
+                ["packing"] + [f"{int(c * length)} ({int(c * length) // 2} data)" for c in CUTS], plans)
     return 0
 
 
