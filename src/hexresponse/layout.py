@@ -58,9 +58,6 @@ class Layout:
         """The folder of a packing's pilots (one job writes them all)."""
         return self._path("chains", packing, "pilots")
 
-    def pilot(self, packing: str = "{packing}", chain="{chain}") -> str:
-        return self.pilot_in(self.pilots(packing), chain)
-
     @staticmethod
     def pilot_in(pilots: str, chain) -> str:
         """Chain `chain`'s pilot in the folder `pilots`."""
