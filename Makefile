@@ -9,7 +9,9 @@ STAMP := $(VENV)/.installed
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
-	$(VENV)/bin/pip install --quiet --require-hashes -r environment-lock.txt
+	@# pip byte-compiles each package on one core (33 of 66 s here); compileall does it on both
+	$(VENV)/bin/pip install --quiet --no-compile --require-hashes -r environment-lock.txt
+	$(PY) -m compileall -q -j 2 $(VENV)/lib > /dev/null
 	$(VENV)/bin/pip install --quiet --no-deps --no-build-isolation -e .
 	touch $@
 
