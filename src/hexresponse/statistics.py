@@ -57,29 +57,31 @@ def _z_scale(x: np.ndarray) -> np.ndarray:
 def _average_ranks(x: np.ndarray) -> np.ndarray:
     """Ranks 1..n of each column of x (n, k), ties sharing their mean rank (scipy's
     rankdata(x, axis=0, method="average")). Columns are ranked as contiguous rows: the
-    diagnostics spend most of their time here."""
+    diagnostics spend most of their time here. numpy's default sort (not stable, but
+    vectorised) orders them: a run of equal values gets the same mean rank in any order, so
+    the ranks are those of a stable sort, 2.5-3x sooner than numba's mergesort."""
     rows = np.ascontiguousarray(np.asarray(x, dtype=float).T)
     ranks = np.empty_like(rows)
-    _rank_rows(rows, ranks)
+    _rank_rows(rows, np.argsort(rows, axis=1), ranks)
     return np.ascontiguousarray(ranks.T)  # the layout sets numpy's summation order downstream
 
 
 @numba.njit(cache=True)
-def _rank_rows(rows, ranks):
-    """ranks (k, n) of each row of rows (k, n), ties sharing their mean rank (a stable sort,
-    then one pass over each run of equal values)."""
+def _rank_rows(rows, order, ranks):
+    """ranks (k, n) of each row of rows (k, n) from order (k, n), the permutation that sorts
+    each row, ties sharing their mean rank (one pass over each run of equal values)."""
     k, n = rows.shape
     for c in range(k):
         row = rows[c]
-        order = np.argsort(row, kind="mergesort")
+        by_value = order[c]
         i = 0
         while i < n:
             j = i
-            while j + 1 < n and row[order[j + 1]] == row[order[i]]:
+            while j + 1 < n and row[by_value[j + 1]] == row[by_value[i]]:
                 j += 1
             rank = (i + j) / 2.0 + 1.0
             for q in range(i, j + 1):
-                ranks[c, order[q]] = rank
+                ranks[c, by_value[q]] = rank
             i = j + 1
 
 
