@@ -2,8 +2,8 @@
 
 Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilots_job`
 (burn_in sweeps from a dispersed start, per chain; in the same job as the setup, since a
-job's start-up was most of a pilot's job time) -> `plan_job` (the chain length, from the
-error and ESS targets) -> `sample_job` (the production chain, continuing its pilot) ->
+job's start-up was most of a pilot's job time) -> `sample_job` (the production chain: its
+length from the error and ESS targets, `first_round_plan`, then its pilot continued) ->
 `extension_plan_job` (the second planning round, and the production chains' summary) ->
 `extension_job` (per chain, where that round planned extra sweeps). Then, per case, `merge_job`
 (the response dataset, and the only place a case's convergence is judged and warned about),
@@ -115,34 +115,36 @@ def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:
             write_atomic(ds, Layout.pilot_in(str(folder), chain))
 
 
-def plan_job(run: Run, pilots: list[str], out: str) -> None:
-    """Chain length for every chain of a packing: fixed `sweeps`, or from the error target."""
+def first_round_plan(run: Run, pilots: list[xr.Dataset]) -> dict:
+    """Chain length for every chain of a packing: fixed `sweeps`, or from the error target and
+    the packing's pilots. Each chain's job plans it anew: it is a fraction of a second, against
+    about 2 s for a job of its own, and the same pilots give the same plan to the bit."""
+    if not run.targeted:
+        return {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
     target = precision_target(run)
-    if run.targeted:
-        plan = plan_sweeps(run.case, [xr.load_dataset(p) for p in pilots], target, float(run.F_ref), run.shares,
-                           run.sweeps, int(run.max_sweeps), run.batches, run.target_ess, run.max_work)
-        convergence = f", ESS {run.target_ess} and R-hat (95%)" if run.target_ess else ""
-        note = CAPPED if plan["cap_hit"] else ""
-        if plan["required_sweeps"] > plan["first_round_cap"]:
-            note += f" (the first round stops at {FIRST_ROUND_SHARE} of the cap; the second round has the rest)"
-        if run.target_ess and plan["rhat_share"] < 1.0:
-            note += f" (R-hat at {plan['rhat_share']} of the pilots' estimate, which errs long for this sampler)"
-        log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
-                 run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
-                 plan["required_sweeps"], plan["sweeps"], note)
-    else:
-        plan = {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
-    write_text_atomic(out, json.dumps(plan, indent=2, sort_keys=True))
+    plan = plan_sweeps(run.case, pilots, target, float(run.F_ref), run.shares, run.sweeps, int(run.max_sweeps),
+                       run.batches, run.target_ess, run.max_work)
+    convergence = f", ESS {run.target_ess} and R-hat (95%)" if run.target_ess else ""
+    note = CAPPED if plan["cap_hit"] else ""
+    if plan["required_sweeps"] > plan["first_round_cap"]:
+        note += f" (the first round stops at {FIRST_ROUND_SHARE} of the cap; the second round has the rest)"
+    if run.target_ess and plan["rhat_share"] < 1.0:
+        note += f" (R-hat at {plan['rhat_share']} of the pilots' estimate, which errs long for this sampler)"
+    log.info("%s: error target %s (relative %s)%s need %.0f sweeps per chain; running %d%s",
+             run.case.describe(), run.target_abs_err, run.target_rel_err, convergence,
+             plan["required_sweeps"], plan["sweeps"], note)
+    return plan
 
 
-def sample_job(spec: ChainSpec, chain: int, setup: str, pilot: str, plan: str, out: str) -> None:
-    """The production chain: continues the pilot's last state for the planned sweeps."""
-    planned = json.loads(Path(plan).read_text())
-    start = xr.load_dataset(pilot)["state"].values
-    # plans before `chain_layout` held no batch count: their sweeps are a multiple of spec.batches
-    batches = int(planned.get("batches", spec.batches))
-    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, batches, spec.seed, chain,
-                      quiet=False, start=start, stage=1, setup=load_setup(spec.case, setup),
+def sample_job(run: Run, chain: int, setup: str, pilots: str, out: str) -> None:
+    """The production chain: plans its packing's first round from the pilots in the folder
+    `pilots`, then continues its own pilot's last state for the planned sweeps."""
+    pilot_sets = [xr.load_dataset(Layout.pilot_in(pilots, c)) for c in range(run.chains)]
+    planned = first_round_plan(run, pilot_sets)
+    spec = run.chain_spec()
+    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, int(planned.get("batches", spec.batches)),
+                      spec.seed, chain, quiet=False, start=pilot_sets[chain]["state"].values, stage=1,
+                      setup=load_setup(spec.case, setup),
                       attrs={"pilot_sweeps": spec.burn_in, "cap_hit": int(planned["cap_hit"]),
                              "required_sweeps": float(planned["required_sweeps"] or 0.0)})
     ds.attrs["burn_in"] = spec.burn_in  # the pilot burned this chain in

@@ -63,9 +63,6 @@ class Layout:
         """Chain `chain`'s pilot in the folder `pilots`."""
         return f"{pilots}/pilot{chain}.nc"
 
-    def plan(self, packing: str = "{packing}") -> str:
-        return self._path("chains", packing, "plan.json")
-
     def chain(self, packing: str = "{packing}", chain="{chain}") -> str:
         return self._path("chains", packing, f"chain{chain}.nc")
 

@@ -3,8 +3,9 @@
 # (N, P, p1, p2, wall).
 # setup (hull, directions; a loaded packing under pressure takes its baseline's direction
 # set) and pilots (burn_in sweeps per chain from dispersed starts; in the setup's job, since a
-# job's start-up, about 1.5 s, was most of a pilot job's time) -> plan (chain length: fixed, or
-# from the error and ESS targets) -> chain -> extension plan (a second round where the chains
+# job's start-up, about 1.5 s, was most of a pilot job's time) -> chain (its length: fixed, or
+# from the error and ESS targets and the pilots; each chain's job plans it, a fraction of a
+# second, rather than a job of its own) -> extension plan (a second round where the chains
 # missed a target; a checkpoint) -> extension, only where it planned extra sweeps
 # (`extension_files`), so a packing that converged in the first round runs no further job.
 
@@ -28,30 +29,14 @@ rule prepare_packing:
         "../scripts/prepare_packing.py"
 
 
-rule plan_chains:
-    input:
-        pilots=rules.prepare_packing.output.pilots,
-    output:
-        LAYOUT.plan(),
-    params:
-        run=lambda w: CHAIN_RUNS[w.packing].params(),
-    log:
-        LAYOUT.log("sample", "{packing}/plan"),
-    benchmark:
-        LAYOUT.benchmark("sample", "{packing}/plan")
-    script:
-        "../scripts/plan_chains.py"
-
-
 rule sample_chain:
     input:
         setup=rules.prepare_packing.output.setup,
         pilots=rules.prepare_packing.output.pilots,
-        plan=rules.plan_chains.output[0],
     output:
         LAYOUT.chain(),
     params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
+        run=lambda w: CHAIN_RUNS[w.packing].params(),
     log:
         LAYOUT.log("sample", "{packing}/chain{chain}"),
     benchmark:

@@ -1,9 +1,7 @@
-"""Run one production chain of one packing from its pilot."""
-from hexresponse.grid import ChainSpec
+"""Plan and run one production chain of one packing from its pilots."""
+from hexresponse.grid import Run
 from hexresponse.jobs import log_to, sample_job
-from hexresponse.layout import Layout
 
 with log_to(snakemake.log[0]):
-    chain = int(snakemake.wildcards.chain)
-    sample_job(ChainSpec.from_params(snakemake.params.run), chain, snakemake.input.setup,
-               Layout.pilot_in(snakemake.input.pilots, chain), snakemake.input.plan, snakemake.output[0])
+    sample_job(Run.from_params(snakemake.params.run), int(snakemake.wildcards.chain), snakemake.input.setup,
+               snakemake.input.pilots, snakemake.output[0])
