@@ -10,6 +10,8 @@ scheduler: greedy
 # timers' threads (py-spy), and 300 CPU s over a 29-minute run. The timers are not daemons, so
 # snakemake exits only when the last one fires: 10000/100s held the quick grid 101 s after its
 # last job. The same rate over 10 s wakes it 10x less often than the default and waits <= 10 s.
+# Local runs now drop the limit when they start (`onstart` in workflow/rules/common.smk), which
+# saved the 11 s wait after the last job; this value holds where hooks are off (--no-hooks).
 max-jobs-per-timespan: "1000/10s"
 rerun-incomplete: true
 printshellcmds: true
