@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 import xarray as xr
 import yaml
+from _results import pilot_files
 from _table import print_table
 
 from hexresponse.case import Case
@@ -53,12 +54,12 @@ def main(results: Path, config: Path) -> int:
     runs = all_chain_runs(runs_from_config(yaml.safe_load(config.read_text()), feasibility=False))
     burn, plans = [], []
     for folder in sorted((results / "chains").iterdir()):
-        pilot_files = sorted(folder.glob("pilots/pilot*.nc")) or sorted(folder.glob("pilot*.nc"))
+        pilots_found = pilot_files(folder)
         chain_files = sorted(folder.glob("chain*.nc"))
         run = runs.get(folder.name)
-        if not (pilot_files and chain_files and run):
+        if not (pilots_found and chain_files and run):
             continue
-        pilots = [xr.load_dataset(p) for p in pilot_files]
+        pilots = [xr.load_dataset(p) for p in pilots_found]
         chains = [xr.load_dataset(c) for c in chain_files]
         case = Case.from_attrs(chains[0].attrs)
         pk = case.packing

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from _results import pilot_files
 
 from hexresponse.case import Case
 from hexresponse.response import chain_summary, pilot_summary
@@ -30,7 +31,7 @@ def main(results: Path) -> int:
           "| measured bulk ESS | measured var/err^2 |")
     print("|---|---|---|---|---|---|---|")
     for folder in sorted((results / "chains").iterdir()):
-        pilots = (sorted(folder.glob("pilots/pilot*.nc")) or sorted(folder.glob("pilot*.nc")))
+        pilots = pilot_files(folder)
         chains = sorted(folder.glob("chain*.nc"))
         if not (pilots and chains):
             continue
