@@ -120,7 +120,7 @@ def first_round_plan(run: Run, pilots: list[xr.Dataset]) -> dict:
     the packing's pilots. Each chain's job plans it anew: it is a fraction of a second, against
     about 2 s for a job of its own, and the same pilots give the same plan to the bit."""
     if not run.targeted:
-        return {"sweeps": run.sweeps, "required_sweeps": None, "cap_hit": False}
+        return {"sweeps": run.sweeps, "batches": run.batches, "required_sweeps": None, "cap_hit": False}
     target = precision_target(run)
     plan = plan_sweeps(run.case, pilots, target, float(run.F_ref), run.shares, run.sweeps, int(run.max_sweeps),
                        run.batches, run.target_ess, run.max_work)
@@ -142,7 +142,7 @@ def sample_job(run: Run, chain: int, setup: str, pilots: str, out: str) -> None:
     pilot_sets = [xr.load_dataset(Layout.pilot_in(pilots, c)) for c in range(run.chains)]
     planned = first_round_plan(run, pilot_sets)
     spec = run.chain_spec()
-    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, int(planned.get("batches", spec.batches)),
+    ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, int(planned["batches"]),
                       spec.seed, chain, quiet=False, start=pilot_sets[chain]["state"].values, stage=1,
                       setup=load_setup(spec.case, setup),
                       attrs={"pilot_sweeps": spec.burn_in, "cap_hit": int(planned["cap_hit"]),
