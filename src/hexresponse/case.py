@@ -2,12 +2,28 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from enum import IntEnum
 from functools import cached_property
 
 import numpy as np
 
 from .forces import ForceSystem, Loads, make_system
 from .geometry import RIGHT_WALLS, Packing
+
+# The largest friction coefficient sampled. G tends to its no-sliding limit as 1/mu (the exact
+# N = 1 response under pressure: 0.40802, 0.40748 and 0.40742 at mu = 1e2, 1e3 and 1e4, and
+# 0.40742 still at 1e6), so 1e6 is that limit to ~1e-6. Beyond it the setup's linear programs,
+# whose tangential terms are mu times the normal ones, lose their precision.
+MAX_MU = 1e6
+
+
+class SeedStage(IntEnum):
+    """Which part of a chain a seed stream drives; each stage has a stream of its own."""
+
+    PILOT = 0         # a pilot, or a chain of fixed length
+    CONTINUATION = 1  # the error-targeted continuation of a pilot
+    EXTENSION = 2     # the extension after a second planning round
+    START = 3         # the chain's dispersed start
 
 
 class CaseError(ValueError):
@@ -49,6 +65,10 @@ class Case:
             problems.append(f"pressures must be >= 0, got p1={p1}, p2={p2}")
         if mu < 0:
             problems.append(f"the friction coefficient mu must be >= 0, got {mu}")
+        elif mu > MAX_MU:
+            problems.append(f"the friction coefficient mu must be <= {MAX_MU:g}, got {mu:g}: mu = {MAX_MU:g} is "
+                            "already the no-sliding limit (G differs from it by ~1/mu), and beyond it the setup "
+                            "loses its precision")
         if F < 0 or (F == 0 and not allow_zero_overload):
             problems.append(f"the overload F must be > 0, got {F}")
         if right_wall not in RIGHT_WALLS:
@@ -78,6 +98,16 @@ class Case:
     def system(self) -> ForceSystem:
         return make_system(self.packing, self.loads, self.mu)
 
+    @property
+    def unit(self) -> float:
+        """The loads' own scale, a power of two (`forces.Loads.unit`)."""
+        return self.loads.unit
+
+    def in_units(self) -> Case:
+        """The same packing with its loads in units of `unit`: what the samplers run on."""
+        u = self.unit
+        return Case(self.N, self.P, self.p1 / u, self.p2 / u, self.F / u, self.right_wall, self.mu)
+
     def unloaded(self) -> Case:
         return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall, self.mu)
 
@@ -101,9 +131,12 @@ class Case:
 
     def seed_sequence(self, seed: int, chain: int, stage: int = 0) -> np.random.SeedSequence:
         """Seeds derive from the user seed, the grid point, the chain index and the stage
-        (0: pilot or fixed-length chain, 1: its error-targeted continuation, 2: its extension
-        after a second planning round, 3: the chain's dispersed start). Friction enters only
-        where mu > 0, so frictionless seeds are those of before friction existed."""
-        entropy = [int(seed), self.N, self.P, *(int(round(v * 1_000_000)) for v in (self.p1, self.p2, self.F)),
-                   RIGHT_WALLS.index(self.right_wall)] + ([int(round(self.mu * 1_000_000))] if self.mu else [])
+        (`SeedStage`). The grid point enters as the exact bits of its loads in their own unit
+        (`in_units`), so every copy of the loads scaled by a power of two shares a stream, and
+        loads that differ at all (p2 = 1e-9 and p2 = 0) do not. Friction enters only where
+        mu > 0."""
+        loads = self.loads.in_units()
+        bits = [int(np.float64(v).view(np.uint64)) for v in (loads.p1, loads.p2, loads.F)]
+        entropy = ([int(seed), self.N, self.P, *bits, RIGHT_WALLS.index(self.right_wall)]
+                   + ([int(np.float64(self.mu).view(np.uint64))] if self.mu else []))
         return np.random.SeedSequence(entropy=entropy, spawn_key=(int(chain),) + ((int(stage),) if stage else ()))

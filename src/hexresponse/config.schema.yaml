@@ -20,7 +20,7 @@ $defs:
       p2: {type: number, minimum: 0, description: top pressure}
       F: {type: number, exclusiveMinimum: 0, description: point overload on the top grain (0, j0)}
       right_wall: {type: string, enum: [rigid, piston], description: "rigid: a free reaction >= 0; piston: p1"}
-      mu: {type: number, minimum: 0, description: "Coulomb friction between grains, |t| <= mu n (default 0: frictionless, exactly the frictionless model); walls and floor stay frictionless; needs hitandrun"}
+      mu: {type: number, minimum: 0, maximum: 1.0e+6, description: "Coulomb friction between grains, |t| <= mu n (default 0: frictionless, exactly the frictionless model); walls and floor stay frictionless; needs hitandrun; 1e6 is the no-sliding limit to ~1e-6"}
     unevaluatedProperties: false
   sampler:
     type: string

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .forces import ForceSystem
+from .forces import ForceSystem, make_system
 from .geometry import SQRT3
 from .qcoords import QMap
 
@@ -57,8 +57,17 @@ class Hull:
 
 
 def _scale(system: ForceSystem) -> float:
+    """The largest load: what relative tolerances on forces are relative to."""
     ld = system.loads
-    return max(ld.p1, ld.p2, ld.F, 1e-12)
+    return max(ld.p1, ld.p2, ld.F) or ld.unit
+
+
+def in_units(system: ForceSystem) -> ForceSystem:
+    """The same system with its loads in their own unit (`forces.Loads.unit`, a power of two):
+    what the LPs solve, so that HiGHS's absolute tolerances meet forces of order one."""
+    if system.loads.unit == 1.0:
+        return system
+    return make_system(system.packing, system.loads.in_units(), system.mu)
 
 
 def _lp(c, A_eq, b_eq, bounds, A_ub=None, b_ub=None, options=None):
@@ -181,7 +190,8 @@ def feasibility(system: ForceSystem, cache: Path | None = None, lp_seconds: floa
     verdict = decide(system) or _cached(cache, system)
     if verdict is not None:
         return verdict
-    res = _lp(np.zeros(system.n_vars), system.A.tocsc(), system.b, (0, None), options={"time_limit": float(lp_seconds)})
+    res = _lp(np.zeros(system.n_vars), system.A.tocsc(), in_units(system).b, (0, None),
+              options={"time_limit": float(lp_seconds)})
     if res.status not in (0, 2):
         raise InfeasibleCase(f"{describe_case(system)}: feasibility is undecided (no state could be constructed, "
                              f"and the linear program stopped after {lp_seconds:g} s: {res.message})")
@@ -313,6 +323,15 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     """Check feasibility, find the forced-zero forces and a relative-interior point: the
     constructed state where it is one (`constructed_hull`, milliseconds), the frictionless
     hull where friction provably adds nothing (`light_cone_hull`), else two LPs."""
+    unit = system.loads.unit
+    if unit != 1.0:  # solved in the loads' unit, then scaled back: exact, a power of two
+        scaled = in_units(system)
+        try:
+            hull = analyse(scaled, tol)
+        except InfeasibleCase as err:  # named, and its numbers given, by the loads as given
+            text = str(err).replace(describe_case(scaled), describe_case(system), 1)
+            raise InfeasibleCase(text.replace(_infeasibility_reason(scaled), _infeasibility_reason(system))) from None
+        return Hull(system, hull.positive, hull.interior * unit, hull.margin * unit)
     hull = constructed_hull(system)
     if hull is None:
         hull = light_cone_hull(system)

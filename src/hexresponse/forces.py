@@ -21,6 +21,7 @@ normally, and carry no torque.
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -45,6 +46,28 @@ class Loads:
 
     def without_overload(self) -> Loads:
         return Loads(self.p1, self.p2, 0.0)
+
+    @property
+    def unit(self) -> float:
+        """The loads' own scale: the power of two nearest the pressure max(p1, p2), or nearest F
+        where there is no pressure (1 for no load at all).
+
+        The model has no scale of its own: multiplying every load by c multiplies every state
+        by c. Setups and samplers work in this unit, so a copy of the loads scaled by a power
+        of two runs the same arithmetic bit for bit (dividing by a power of two is exact), and
+        every tolerance is relative. The pressure sets it, not F, so that a packing and its
+        baseline (F = 0) share it."""
+        pressure = max(self.p1, self.p2)
+        scale = pressure if pressure > 0 else self.F
+        if not scale > 0:
+            return 1.0
+        mantissa, exponent = math.frexp(scale)  # scale = mantissa 2^exponent, mantissa in [1/2, 1)
+        return math.ldexp(1.0, exponent if mantissa >= math.sqrt(0.5) else exponent - 1)
+
+    def in_units(self) -> Loads:
+        """The same loads in units of `unit`."""
+        u = self.unit
+        return Loads(self.p1 / u, self.p2 / u, self.F / u)
 
 
 class ForceSystem:

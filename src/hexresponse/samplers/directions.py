@@ -339,8 +339,23 @@ DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper a
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
 
 
-def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
+def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix, basis: sp.csr_matrix | None = None) -> np.ndarray:
     """Orthonormal basis of {v : A v = 0, v orthogonal to every wheel}, as columns.
+
+    `basis` (n, n), invertible: the modes are found as x with A T x = 0 and then taken back,
+    v = T x, each of length 1 (a basis then, not orthonormal). Friction needs it: in the cone
+    variables A's tangential columns are mu times its normal ones, a spectrum over mu^2 that no
+    fixed zero threshold separates; in (n, t) the columns are the unit normal and tangent.
+"""
+    if basis is not None:
+        modes = basis @ boundary_modes((A @ basis).tocsr(), (wheels @ basis).tocsr())
+        norms = np.linalg.norm(modes, axis=0)
+        return modes / np.where(norms > 0, norms, 1.0)
+    return _boundary_modes(A, wheels)
+
+
+def _boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix) -> np.ndarray:
+    """`boundary_modes` in the variables as they are.
 
     Small systems: dense SVDs. Large ones: these are the zero modes of the sparse
     positive semi-definite M = A^T A + Wh^T Wh, found by block inverse iteration with one
@@ -427,12 +442,16 @@ class DirectionSet:
 
 
 def _check_self_stresses(A: sp.csr_matrix, named_modes) -> None:
-    """SamplerInvariantError unless every mode of each (name, modes, tolerance) has A v = 0."""
+    """SamplerInvariantError unless every mode of each (name, modes, tolerance) has A v = 0, to
+    `tolerance` relative to the size of the terms that cancel, max |A| |v| (A's entries grow
+    with mu, so an absolute bound would fail a sound mode at large friction)."""
     for name, modes, tol in named_modes:
         if modes.shape[0]:
             residual = abs(A @ modes.T).max()
-            if not residual < tol:
-                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g}")
+            size = (abs(A) @ abs(modes.T)).max()
+            if not residual <= tol * size:
+                raise SamplerInvariantError(f"a {name} is not a self-stress: residual {residual:.3g} "
+                                            f"against terms of size {size:.3g}")
 
 
 def direction_set(hull: Hull, with_v_modes: bool = True, with_local_modes: bool = True,
@@ -495,7 +514,7 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
         strips = sp.vstack([strips, exchange_modes(system, hull.positive)]).tocsr()
     _check_self_stresses(A_sparse, (("frictional patch mode", local, 1e-9), ("V mode", v, 1e-9),
                                     ("wall mode", strips, 1e-9)))
-    boundary = boundary_modes(A_sparse, local)
+    boundary = boundary_modes(A_sparse, local, _normal_tangential_basis(system, pos))
     boundary[np.abs(boundary) < 1e-13] = 0.0
     n_boundary = boundary.shape[1]
     all_dirs = sp.vstack([local, v, strips, sp.csr_matrix(boundary.T)]).tocsr()
@@ -503,6 +522,24 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), 0, int(local.shape[0]), int(v.shape[0]), int(n_boundary),
                         int(strips.shape[0]), tuple(rates))
+
+
+def _normal_tangential_basis(system, pos: np.ndarray) -> sp.csr_matrix:
+    """(len(pos), len(pos)) T taking (n, t) to the cone variables (a, c) of every contact whose
+    two variables are both in `pos`: a = (n + t / mu) / 2, c = (n - t / mu) / 2; the identity on
+    the rest (reactions, and any contact with one edge forced to zero)."""
+    reduced = np.full(system.n_vars, -1)
+    reduced[pos] = np.arange(len(pos))
+    pairs = reduced[system.contact_variables(np.arange(system.n_contacts))]  # (n_contacts, 2)
+    pairs = pairs[(pairs >= 0).all(axis=1)]
+    a, c = pairs[:, 0], pairs[:, 1]
+    half, slope = np.full(len(a), 0.5), np.full(len(a), 0.5 / system.mu)
+    rest = np.setdiff1d(np.arange(len(pos)), pairs.ravel())
+    # columns: a's index holds n, c's holds t
+    rows = np.concatenate([a, c, a, c, rest])
+    cols = np.concatenate([a, a, c, c, rest])
+    vals = np.concatenate([half, half, slope, -slope, np.ones(len(rest))])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(len(pos), len(pos)))
 
 
 def _embedded(modes: sp.csr_matrix, frictionless: Hull, hull: Hull) -> sp.csr_matrix:
