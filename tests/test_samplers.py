@@ -315,6 +315,9 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
     assert load_setup(case, tmp_path / "old.npz").directions.frame_scales == UNSCALED_FRAME
 
 
+NO_STOP = np.zeros(1, np.uint8)  # the kernels' stop flag, never set here
+
+
 def _frame_and_state(case):
     import scipy.sparse as sp
 
@@ -338,7 +341,7 @@ def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velo
     u = np.random.default_rng(3).standard_normal(D.shape[0])
     w = D.T @ u
     speed = np.linalg.norm(u)
-    reflections = _flow(f, fr, u, w, 1.0)
+    reflections = _flow(f, fr, u, w, 1.0, NO_STOP)
     assert reflections > 50
     assert f.min() >= -1e-12 and np.abs(A @ f - case.system.b).max() < 1e-9
     # reflections are orthogonal in c (|u| kept) and w stays D^T u
@@ -348,11 +351,11 @@ def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velo
     # the flow is time-reversible: with -u it retraces its path back to the start
     u *= -1
     w *= -1
-    assert _flow(f, fr, u, w, 1.0) == reflections
+    assert _flow(f, fr, u, w, 1.0, NO_STOP) == reflections
     assert np.allclose(f, start, atol=1e-8)
 
 
-def _plain_flow(f, fr, u, w, time):
+def _plain_flow(f, fr, u, w, time, stop):
     """The flow as first written: every contact's hitting time by division, in order."""
     reflections = 0
     while True:
@@ -390,7 +393,7 @@ def test_the_blocked_search_of_the_flow_hits_the_same_contacts_as_a_plain_scan()
     assert len(pos) > 3 * SCAN_BLOCK and len(pos) % SCAN_BLOCK
     u = np.random.default_rng(5).standard_normal(D.shape[0])
     states = [(setup.hull.interior[pos].copy(), u.copy(), D.T @ u) for _ in range(2)]
-    reflections = [kernel(f, fr, u, w, 0.5) for kernel, (f, u, w) in zip((_flow, _plain_flow), states)]
+    reflections = [kernel(f, fr, u, w, 0.5, NO_STOP) for kernel, (f, u, w) in zip((_flow, _plain_flow), states)]
     assert reflections[0] == reflections[1] > 100
     assert all(np.array_equal(a, b) for a, b in zip(states[0], states[1]))
 

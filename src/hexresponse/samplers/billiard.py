@@ -72,6 +72,29 @@ def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: i
                  cols.indptr.astype(np.int64), cols.indices.astype(np.int64), cols.data.astype(np.float64))
 
 
+def chord_widths(fr: Frame, f: np.ndarray) -> np.ndarray:
+    """(n_rows,) the length of the chord through the state f (n_vars,) along each frame row."""
+    rows = np.repeat(np.arange(fr.row_ptr.shape[0] - 1), np.diff(fr.row_ptr))
+    with np.errstate(divide="ignore"):
+        t = -np.maximum(f[fr.row_var], 0.0) / fr.row_value
+    lo = np.full(rows.max(initial=-1) + 1, -np.inf)
+    hi = np.full_like(lo, np.inf)
+    np.maximum.at(lo, rows[fr.row_value > 0], t[fr.row_value > 0])
+    np.minimum.at(hi, rows[fr.row_value < 0], t[fr.row_value < 0])
+    return hi - lo
+
+
+def width_scale(fr: Frame, f: np.ndarray, width: float) -> np.ndarray:
+    """(n_rows,) min(1, chord / width) per frame row, the chord through f along the row.
+
+    A row's modes reflect about |u| / chord times per unit time. Where the polytope is a thin
+    slab (a top pressure p2 << p1: the forces it alone carries span ~p2), rows of length one
+    would reflect ~1/p2 times per sweep; shortened to their chord they reflect at most
+    ~1/width times, whatever the loads. Any frame keeps the flow exact, so this changes its
+    speed along thin modes only, never the measure."""
+    return np.minimum(1.0, chord_widths(fr, f) / width)
+
+
 def flow_work(fr: Frame, flow_time: float) -> int:
     """The flow's expected work per sweep, in chord updates: the refresh's D^T u, and the
     reflections' passes over every variable."""
@@ -93,13 +116,14 @@ def _refresh(fr, u, w, persistence):
             w[fr.row_var[p]] += fr.row_value[p] * ui
 
 
-@numba.njit(cache=True)
-def _flow(f, fr, u, w, time):
+@numba.njit(cache=True, nogil=True)
+def _flow(f, fr, u, w, time, stop):
     """Move f (n_vars,) for `time` with velocity w = D^T u, reflecting u (n_rows,) and w off every
-    contact that reaches zero. Returns the number of reflections."""
+    contact that reaches zero. Returns the number of reflections, early (the state then off the
+    chain) once stop[0] is set."""
     n_vars = f.shape[0]
     reflections = 0
-    while True:
+    while not stop[0]:
         t_hit = np.inf
         k_hit = -1
         # Contact k can come first only if f_k + w_k bound < 0, with bound a hair above t_hit so
@@ -108,13 +132,13 @@ def _flow(f, fr, u, w, time):
         # division as always, in the same order, so the hit is the same contact to the bit.
         bound = np.inf
         for start in range(0, n_vars, SCAN_BLOCK):
-            stop = min(start + SCAN_BLOCK, n_vars)
+            end = min(start + SCAN_BLOCK, n_vars)
             candidate = False
-            for k in range(start, stop):
+            for k in range(start, end):
                 candidate |= f[k] + w[k] * bound < 0.0
             if not candidate:
                 continue
-            for k in range(start, stop):
+            for k in range(start, end):
                 if w[k] < 0.0:
                     t = -max(f[k], 0.0) / w[k]
                     if t < t_hit:
@@ -142,3 +166,4 @@ def _flow(f, fr, u, w, time):
             u[i] -= du
             for q in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
                 w[fr.row_var[q]] -= du * fr.row_value[q]
+    return reflections

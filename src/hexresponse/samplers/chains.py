@@ -3,11 +3,13 @@ from __future__ import annotations
 
 import logging
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..case import Case
+from ..feasibility import Hull
 from ..forces import FORCE_BINS, force_classes, force_histogram
 from .base import Engine, SamplerError, seed_kernel_rng
 from .hitandrun import HitAndRunEngine
@@ -17,7 +19,7 @@ from .setups import Setup, prepare
 ENGINES = {"metropolis": MetropolisEngine, "hitandrun": HitAndRunEngine}
 ENGINE_OPTIONS = {"metropolis": ("proposal_scale",), "hitandrun": ()}  # the rest of `options` go to prepare
 SAMPLERS = tuple(ENGINES)
-CHUNK_WORK = 2e6   # grain updates per kernel call
+CHUNK_WORK = 2e6   # grain updates per kernel call: about 0.1 s, so that progress is logged often
 START_TOLERANCE = 1e-7  # relative imbalance a given start state may have
 
 log = logging.getLogger(__name__)
@@ -71,6 +73,45 @@ class Progress:
         log.info("%s: %d/%d sweeps, %.0f sweeps/s, ETA %.0f s", self.label, done, self.total, rate, eta)
 
 
+class _KernelThread:
+    """The one thread that runs a chain's kernels, so that the main thread stays free to take
+    SIGINT and SIGTERM while a kernel runs (they release the GIL). On a signal it sets the
+    kernels' stop flag, which they poll every sweep and every reflection of the flow, waits for
+    the kernel to return (well within a second) and lets the KeyboardInterrupt go on. numba's
+    generator is per thread, so the seeding runs here too."""
+
+    POLL_SECONDS = 0.05
+
+    def __init__(self):
+        self.stop = np.zeros(1, np.uint8)
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="kernel")
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.pool.shutdown(wait=True)
+
+    def run(self, fn, *args):
+        future = self.pool.submit(fn, *args)
+        try:
+            while True:
+                try:
+                    return future.result(timeout=self.POLL_SECONDS)
+                except TimeoutError:
+                    continue
+        except KeyboardInterrupt:
+            self.stop[0] = 1
+            future.exception()  # wait for the kernel to see the flag
+            raise
+
+
+def _in_units(setup: Setup, case: Case, unit: float) -> Setup:
+    """The setup of `case` in its loads' unit: the hull's interior point divided by it (exact)."""
+    hull = setup.hull
+    return Setup(Hull(case.system, hull.positive, hull.interior / unit, hull.margin / unit), setup.directions)
+
+
 def sampling_problems(sweeps: int, batches: int, burn_in: int, chains: int, min_chains: int = 1) -> list[str]:
     """What is wrong with these sampling settings (empty if nothing); one check for CLI and config."""
     problems = []
@@ -106,48 +147,52 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     elif (start.shape != setup.hull.interior.shape
           or np.abs(case.system.A @ start - case.system.b).max() > START_TOLERANCE * max(case.p1, case.p2, case.F)):
         raise SamplerError(f"{case.describe()}: the start state does not balance this packing")
+    # the engine runs on the case in its loads' unit; W and the state are scaled back at the end
+    unit = case.unit
+    in_units = case.in_units()
     engine_options = {k: v for k, v in (options or {}).items() if k in ENGINE_OPTIONS[sampler]}
-    engine: Engine = ENGINES[sampler](case, setup, start, **engine_options)
-    setup_seconds = time.process_time() - setup0
-    seed_kernel_rng(case, seed, chain, stage)
-    batch_size = sweeps // n_batches
-    n_grains = case.packing.n_grains
-    batch_sum = np.zeros((n_batches, n_grains))
-    sum_sq = np.zeros(n_grains)
-    progress = Progress(label or f"{case.describe()} [{sampler}, chain {chain}]", burn_in + batch_size * n_batches,
-                        quiet)
-    wall0, cpu0 = time.perf_counter(), time.process_time()
-    # Kernels return to Python every `chunk` sweeps (about 0.1 s), so that Ctrl-C and
-    # SIGTERM land promptly. The chunk depends on the case only: results stay bit-identical.
-    chunk = max(1, int(CHUNK_WORK // max(engine.work_per_sweep, 1)))
-    done = 0
-    while done < burn_in:
-        step = min(chunk, burn_in - done)
-        engine.sweep(step, 0, batch_sum[:1], sum_sq)
-        done += step
-        progress.update(done)
-    # P(f): one snapshot of the contact forces after every production kernel call. The calls
-    # fall where the chunk puts them, which depends on the case only, so this is reproducible.
-    classes = force_classes(case.packing)
-    force_counts = np.zeros((classes.shape[0], FORCE_BINS + 1), dtype=np.int64)
-    snapshots = 0
-    for b in range(n_batches):
-        left = batch_size
-        while left:
-            step = min(chunk, left)
-            engine.sweep(step, step, batch_sum[b:b + 1], sum_sq)
-            force_histogram(case.system.normal_forces(engine.state()), classes, force_counts)
-            snapshots += 1
-            left -= step
+    with _KernelThread() as kernel:
+        engine: Engine = ENGINES[sampler](in_units, _in_units(setup, in_units, unit), start / unit,
+                                          stop=kernel.stop, **engine_options)
+        setup_seconds = time.process_time() - setup0
+        kernel.run(seed_kernel_rng, case, seed, chain, stage)
+        batch_size = sweeps // n_batches
+        n_grains = case.packing.n_grains
+        batch_sum = np.zeros((n_batches, n_grains))
+        sum_sq = np.zeros(n_grains)
+        progress = Progress(label or f"{case.describe()} [{sampler}, chain {chain}]",
+                            burn_in + batch_size * n_batches, quiet)
+        wall0, cpu0 = time.perf_counter(), time.process_time()
+        # Kernels return to Python every `chunk` sweeps. The chunk depends on the case only, so
+        # the P(f) snapshots taken between them, like everything else, are bit-identical.
+        chunk = max(1, int(CHUNK_WORK // max(engine.work_per_sweep, 1)))
+        done = 0
+        while done < burn_in:
+            step = min(chunk, burn_in - done)
+            kernel.run(engine.sweep, step, 0, batch_sum[:1], sum_sq)
             done += step
             progress.update(done)
+        # P(f): one snapshot of the contact forces after every production kernel call
+        classes = force_classes(case.packing)
+        force_counts = np.zeros((classes.shape[0], FORCE_BINS + 1), dtype=np.int64)
+        snapshots = 0
+        for b in range(n_batches):
+            left = batch_size
+            while left:
+                step = min(chunk, left)
+                kernel.run(engine.sweep, step, step, batch_sum[b:b + 1], sum_sq)
+                force_histogram(in_units.system.normal_forces(engine.state()), classes, force_counts)
+                snapshots += 1
+                left -= step
+                done += step
+                progress.update(done)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     total = batch_size * n_batches
     batch_means = batch_sum / batch_size
     mean = batch_means.mean(axis=0)
     W_var = np.clip(sum_sq / total - mean ** 2, 0.0, None)
     accepted, rejected, lateral = engine.tally()
-    return ChainResult(sampler, total, burn_in, batch_size, batch_means, W_var, accepted, rejected, lateral,
-                       wall, cpu, engine.max_drift, engine.state(),
+    return ChainResult(sampler, total, burn_in, batch_size, batch_means * unit, W_var * unit ** 2, accepted,
+                       rejected, lateral, wall, cpu, engine.max_drift * unit, engine.state() * unit,
                        {"setup_cpu_seconds": setup_seconds, "work_per_sweep": int(engine.work_per_sweep),
                         **engine.extra}, force_counts, snapshots)

@@ -19,7 +19,7 @@ import scipy.sparse.linalg as spla
 
 from ..case import Case
 from .base import BALANCE_TOLERANCE, accumulate_frozen
-from .billiard import _flow, _refresh, flow_work, frame
+from .billiard import _flow, _refresh, flow_work, frame, width_scale
 from .directions import DirectionSet
 
 
@@ -70,17 +70,19 @@ def _chord_move(d, f, moves):
 
 # numba's cache checks this file only: a change to the billiard's kernels, which this one calls,
 # is compiled in only when this file changes too (or its __pycache__ is cleared).
-@numba.njit(cache=True)
-def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow):
+@numba.njit(cache=True, nogil=True)
+def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow, stop):
     """n_sweeps sweeps of f (n_reduced,) in place. counts (3,): [moves with a chord, moves without,
     reflections]. flow: None, or (frame, u (n_rows,), w (n_reduced,), time, persistence) for a
     billiard run after each sweep's chord moves (None is compiled out).
     If batch_size > 0, W of sweep s is added to batch_sum[s // batch_size] (rows, n_grains) and
-    W^2 to sum_sq (n_grains,)."""
+    W^2 to sum_sq (n_grains,). Returns early once stop[0] (a (1,) uint8 flag) is set."""
     group_start, group_moves = moves.group_start, moves.group_moves
     W_indptr, W_indices, W_values = load_map.indptr, load_map.indices, load_map.values
     n_grains = W_indptr.shape[0] - 1
     for sweep in range(n_sweeps):
+        if stop[0]:
+            return
         for k in range(group_moves.shape[0]):
             size = group_start[k + 1] - group_start[k]
             if size == 0:
@@ -93,7 +95,7 @@ def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, cou
         if flow is not None:
             fr, u, w, time, persistence = flow
             _refresh(fr, u, w, persistence)
-            counts[2] += _flow(f, fr, u, w, time)
+            counts[2] += _flow(f, fr, u, w, time, stop)
         if batch_size > 0:
             b = sweep // batch_size
             for g in range(n_grains):
@@ -104,10 +106,17 @@ def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, cou
                 sum_sq[g] += w * w
 
 
-class HitAndRunEngine:
-    """One hit-and-run chain over the forces that can be positive (the hull's support)."""
+# The chord, in units of the loads (`Loads.unit`), below which a frame row is shortened in the
+# flow (`billiard.width_scale`): under pressure every row's chord is 0.4 or more, so this acts
+# only where the polytope is a thin slab (p2 << p1) and bounds the reflections per sweep there.
+FLOW_WIDTH = 1e-2
 
-    def __init__(self, case: Case, setup, start: np.ndarray):
+
+class HitAndRunEngine:
+    """One hit-and-run chain over the forces that can be positive (the hull's support). It
+    runs on the case in its loads' unit (`Case.in_units`), like every engine."""
+
+    def __init__(self, case: Case, setup, start: np.ndarray, stop: np.ndarray | None = None):
         system = case.system
         hull, directions = setup.hull, setup.directions
         self.pos = np.flatnonzero(hull.positive)
@@ -123,6 +132,7 @@ class HitAndRunEngine:
         self.W_map = W_map
         self.load_map = _LoadMap(W_map.indptr.astype(np.int64), W_map.indices.astype(np.int64), W_map.data)
         self.scale = max(case.p1, case.p2, case.F)
+        self.stop = np.zeros(1, np.uint8) if stop is None else stop
         self.counts = np.zeros(3, np.int64)
         self.max_drift = 0.0
         nnz = np.diff(directions.indptr)
@@ -135,6 +145,12 @@ class HitAndRunEngine:
         if flow_time > 0 and directions.frame_rows:
             fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
                        len(self.f), directions.frame_row_scale())
+            # shortened where the chord through the setup's centre is short (the same frame
+            # for every chain of the packing, whatever its start)
+            scale = width_scale(fr, hull.interior[self.pos], FLOW_WIDTH)
+            if scale.min() < 1.0:
+                fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
+                           len(self.f), directions.frame_row_scale() * scale)
             self.flow = (fr, np.zeros(directions.frame_rows), np.zeros(len(self.f)), float(flow_time),
                          float(persistence))
             self.work_per_sweep += flow_work(fr, flow_time)
@@ -147,7 +163,7 @@ class HitAndRunEngine:
             _refresh(*self.flow[:3], 0.0)
             self._velocity_drawn = True
         _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts,
-                    self.flow)
+                    self.flow, self.stop)
         residual = self.A @ self.f - self.b
         drift = float(np.abs(residual).max())
         self.max_drift = max(self.max_drift, drift)

@@ -49,6 +49,7 @@ class _Tables(NamedTuple):
     column_of: np.ndarray    # (n_grains,) int64
     movable: np.ndarray      # (n_movable,) int64 grain indices
     check_laterals: bool
+    scale: float             # the largest load: tolerances on laterals are relative to it
     step: np.ndarray         # (n_grains,) half-width of the q proposal; >= 1: uniform on [0, 1]
 
 
@@ -256,10 +257,11 @@ def _metropolis_move(g, q_new, q, W, lateral, safe, tables, scratch):
     return 0
 
 
-@numba.njit(cache=True)
-def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, batch_sum, sum_sq):
+@numba.njit(cache=True, nogil=True)
+def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, batch_sum, sum_sq, stop):
     """n_sweeps sweeps of len(movable) proposals; if batch_size > 0, W of sweep s is added to
-    batch_sum[s // batch_size] (rows, n_grains) and W^2 to sum_sq (n_grains,).
+    batch_sum[s // batch_size] (rows, n_grains) and W^2 to sum_sq (n_grains,). Returns early,
+    mid-chunk, once stop[0] (a (1,) uint8 flag the runner sets on a signal) is set.
     `checked_lateral` is state.lateral where laterals are checked, None where they cannot bind.
 
     state.counts: [accepted, lateral rejections, Metropolis rejections, negative laterals found
@@ -274,6 +276,8 @@ def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, b
     n_grains = batch_sum.shape[1]
     worst = 0.0
     for sweep in range(n_sweeps):
+        if stop[0]:
+            return worst
         for _ in range(n_move):
             g = movable[np.random.randint(n_move)]
             q_new = _propose(q[g], tables.step[g], np.random.random())
@@ -294,7 +298,7 @@ def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, b
                 for s in range(lateral.shape[0]):
                     if checked_lateral is not None:
                         worst = max(worst, abs(lateral_check[s] - lateral[s]))
-                    elif lateral_check[s] < -REFRESH_TOLERANCE * p1:
+                    elif lateral_check[s] < -REFRESH_TOLERANCE * tables.scale:
                         counts[3] += 1  # the bound that let us skip the checks failed
                     lateral[s] = lateral_check[s]
     if checked_lateral is None:  # the laterals were not kept: recompute them for the caller
@@ -363,7 +367,8 @@ class MetropolisEngine:
     scale / sqrt(cone size); elsewhere (half-width >= 1) it stays the paper's uniform q.
     `proposal_scale` = inf gives the paper's algorithm everywhere."""
 
-    def __init__(self, case: Case, setup, start: np.ndarray, proposal_scale: float | None = None):
+    def __init__(self, case: Case, setup, start: np.ndarray, proposal_scale: float | None = None,
+                 stop: np.ndarray | None = None):
         proposal_scale = PROPOSAL_SCALE if proposal_scale is None else float(proposal_scale)
         problem = metropolis_refusal(case)
         if problem:
@@ -385,10 +390,12 @@ class MetropolisEngine:
             step = proposal_scale / np.sqrt(_cone_sizes(pk, is_movable).astype(float))
         self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, upper_right,
                               pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), movable,
-                              check_laterals, np.where(np.isfinite(step), step, np.inf))
+                              check_laterals, float(max(case.p1, case.p2, case.F)),
+                              np.where(np.isfinite(step), step, np.inf))
         self.scratch = _Scratch(np.zeros(n + 1), np.empty(n_lat), np.zeros(pk.N + 1, np.int64),
                                 np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
         self.case = case
+        self.stop = np.zeros(1, np.uint8) if stop is None else stop
         self.max_drift = 0.0
         self.work_per_sweep = movable.size * pk.N
         self.extra = {"proposal_scale": float(proposal_scale),
@@ -400,9 +407,10 @@ class MetropolisEngine:
             accumulate_frozen(s.W[:-1], n_sweeps, batch_size, batch_sum, sum_sq)
             return
         checked = s.lateral if self.tables.check_laterals else None
-        drift = _run_sweeps(n_sweeps, batch_size, s, checked, self.tables, self.scratch, batch_sum, sum_sq)
+        drift = _run_sweeps(n_sweeps, batch_size, s, checked, self.tables, self.scratch, batch_sum, sum_sq,
+                            self.stop)
         self.max_drift = max(self.max_drift, drift)
-        if s.lateral.min() < -BALANCE_TOLERANCE or s.counts[3]:
+        if s.lateral.min() < -BALANCE_TOLERANCE * self.tables.scale or s.counts[3]:
             raise SamplerInvariantError(f"metropolis: a lateral force went negative in {self.case.describe()}")
 
     def tally(self):
