@@ -1,5 +1,8 @@
 import sys
 
-from .cli import main
+from .cli import INTERRUPTED, exit_interrupted, main
 
-sys.exit(main())
+code = main()
+if code == INTERRUPTED:
+    exit_interrupted()
+sys.exit(code)

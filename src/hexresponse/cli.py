@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 
@@ -10,10 +11,11 @@ from .case import Case, CaseError
 from .cost import TooLargeCase, check_budget, estimate
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
-from .io import write_atomic
+from .io import DamagedFile, write_atomic
 from .samplers import SAMPLERS, SamplerError, default_sampler, metropolis_refusal, sampling_problems
 
-USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact, TooLargeCase)
+USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact, TooLargeCase, DamagedFile)
+INTERRUPTED = 130  # the exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT)
 
 
 def _case_arguments(p: argparse.ArgumentParser) -> None:
@@ -74,6 +76,16 @@ def _terminate(signum, frame):
     raise KeyboardInterrupt  # SIGTERM (snakemake, SLURM) unwinds like Ctrl-C: no partial file
 
 
+def exit_interrupted() -> None:
+    """Leave at once after an interrupt. Every output is written atomically, so nothing is
+    pending but the streams; the interpreter's own teardown (numba's, mostly) takes 0.8 s here,
+    which would miss the one second a stopped run is allowed."""
+    logging.shutdown()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(INTERRUPTED)
+
+
 def _check_outputs(config_path: str) -> int:
     import yaml
 
@@ -130,7 +142,7 @@ def main(argv=None) -> int:
         return 2
     except KeyboardInterrupt:
         print("interrupted: no output written", file=sys.stderr)
-        return 130
+        return INTERRUPTED
 
 
 if __name__ == "__main__":

@@ -15,6 +15,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import zipfile
 from contextlib import contextmanager
 from importlib import metadata
 from pathlib import Path
@@ -34,6 +35,57 @@ REFERENCES = ("S. Ostojic and D. Panja, Response of a hexagonal granular packing
               "S. Ostojic and D. Panja, J. Stat. Mech. (2005) P01011")
 
 PROVENANCE_PACKAGES = ("numpy", "numba", "scipy", "xarray", "netCDF4", "pandas", "matplotlib", "snakemake")
+
+
+class DamagedFile(ValueError):
+    """A result file that cannot be read whole (truncated or corrupt, as a full disk or a killed
+    copy leaves it). Carries the path; the message says what to do."""
+
+    def __init__(self, path, reason: str):
+        self.path = str(path)
+        self.reason = reason
+        super().__init__(f"{path} is damaged or truncated ({reason}): delete it and rerun, "
+                         "and snakemake rebuilds it")
+
+
+# what netCDF4, HDF5, numpy's .npz and json raise on a truncated or corrupt file
+_READ_ERRORS = (OSError, ValueError, KeyError, IndexError, RuntimeError, EOFError, zipfile.BadZipFile)
+
+
+def _reason(err: Exception) -> str:
+    text = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {text[0][:200]}" if text else type(err).__name__
+
+
+def read_dataset(path) -> xr.Dataset:
+    """A netCDF file read whole into memory; DamagedFile if it cannot be."""
+    try:
+        return xr.load_dataset(path, engine="netcdf4")
+    except FileNotFoundError:
+        raise
+    except _READ_ERRORS as err:
+        raise DamagedFile(path, _reason(err)) from None
+
+
+def read_json(path):
+    """A JSON file; DamagedFile if it cannot be parsed."""
+    try:
+        return json.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise
+    except _READ_ERRORS as err:
+        raise DamagedFile(path, _reason(err)) from None
+
+
+@contextmanager
+def reading(path):
+    """Around code that reads `path` itself (numpy's .npz): its errors become DamagedFile."""
+    try:
+        yield
+    except FileNotFoundError:
+        raise
+    except _READ_ERRORS as err:
+        raise DamagedFile(path, _reason(err)) from None
 
 
 def git_commit() -> str:

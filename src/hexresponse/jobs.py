@@ -22,11 +22,20 @@ import numpy as np
 import pandas as pd
 import xarray as xr
 
-from .case import Case
+from .case import Case, SeedStage
 from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
-from .io import atomic_directory, git_commit, provenance, write_atomic, write_text_atomic
+from .io import (
+    DamagedFile,
+    atomic_directory,
+    git_commit,
+    provenance,
+    read_dataset,
+    read_json,
+    write_atomic,
+    write_text_atomic,
+)
 from .layout import Layout
 from .response import (
     FIRST_ROUND_SHARE,
@@ -50,7 +59,8 @@ CAPPED = " (CAPPED by max_sweeps or max_work)"  # a plan's log, where a cap cut 
 
 @contextmanager
 def log_to(path):
-    """Send a job's logging, warnings and stderr to its log file."""
+    """Send a job's logging, warnings and stderr to its log file. A damaged input ends the job
+    with one line, in the log and on stderr, naming the file and what to do."""
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w") as stream:
         handler = logging.StreamHandler(stream)
@@ -61,13 +71,19 @@ def log_to(path):
         root.setLevel(logging.INFO)
         logging.captureWarnings(True)
         sys.stderr = stream
+        damaged = None
         try:
             yield
+        except DamagedFile as err:
+            stream.write(f"error: {err}\n")
+            damaged = err
         finally:
             sys.stderr = saved
             logging.captureWarnings(False)
             root.removeHandler(handler)
             root.setLevel(level)
+    if damaged is not None:
+        raise SystemExit(f"error: {damaged}")
 
 
 def _history(job: str) -> str:
@@ -99,9 +115,6 @@ def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) ->
     save_setup(setup, out)
 
 
-START_STAGE = 3  # the seed stream of a chain's dispersed start
-
-
 def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:
     """The pilots of every chain, into the folder `out`: burn_in sweeps each from a dispersed
     start (a random point far from the centre, different per chain, so that R-hat sees a mode
@@ -109,7 +122,7 @@ def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:
     stored = load_setup(spec.case, setup)
     with atomic_directory(out) as folder:
         for chain in range(chains):
-            rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, START_STAGE))
+            rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, SeedStage.START))
             ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
                               setup=stored, start=dispersed_point(stored.hull, rng))
             write_atomic(ds, Layout.pilot_in(str(folder), chain))
@@ -139,11 +152,12 @@ def first_round_plan(run: Run, pilots: list[xr.Dataset]) -> dict:
 def sample_job(run: Run, chain: int, setup: str, pilots: str, out: str) -> None:
     """The production chain: plans its packing's first round from the pilots in the folder
     `pilots`, then continues its own pilot's last state for the planned sweeps."""
-    pilot_sets = [xr.load_dataset(Layout.pilot_in(pilots, c)) for c in range(run.chains)]
+    pilot_sets = [read_dataset(Layout.pilot_in(pilots, c)) for c in range(run.chains)]
     planned = first_round_plan(run, pilot_sets)
     spec = run.chain_spec()
     ds = sample_chain(spec.case, spec.sampler, int(planned["sweeps"]), 0, int(planned["batches"]),
-                      spec.seed, chain, quiet=False, start=pilot_sets[chain]["state"].values, stage=1,
+                      spec.seed, chain, quiet=False, start=pilot_sets[chain]["state"].values,
+                      stage=SeedStage.CONTINUATION,
                       setup=load_setup(spec.case, setup),
                       attrs={"pilot_sweeps": spec.burn_in, "cap_hit": int(planned["cap_hit"]),
                              "required_sweeps": float(planned["required_sweeps"] or 0.0)})
@@ -155,7 +169,7 @@ def extension_plan_job(run: Run, chains: list[str], out: str, summary_out: str) 
     """Second planning round: extra sweeps per chain where the production chains missed the
     error target, R-hat or ESS (0 where they met them, or without a target). Also writes the
     production chains' summary, which the merges of the packing's cases reuse."""
-    production = [xr.load_dataset(p) for p in chains]
+    production = [read_dataset(p) for p in chains]
     summary = chain_summary(production, run.case)
     write_atomic(summary_dataset(summary, production, _history("extension_plan_job")), summary_out)
     if run.targeted:
@@ -172,19 +186,20 @@ def extension_plan_job(run: Run, chains: list[str], out: str, summary_out: str) 
 def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan: str, out: str) -> None:
     """The extension of one production chain: continues its last state with the same batch
     size for the planned extra sweeps (an empty chain file when none are planned)."""
-    planned = json.loads(Path(plan).read_text())
+    planned = read_json(plan)
     extra = int(planned["extra_sweeps"])
-    done = xr.load_dataset(production)
+    done = read_dataset(production)
     # the second round's estimate of the sweeps per chain the targets need, reported at the merge
     required = float(planned.get("required_sweeps") or done.attrs.get("required_sweeps", 0.0))
     if extra == 0:  # netCDF cannot store a dimension of length 0: an empty extension has no batches at all
-        empty = xr.Dataset({"state": done["state"]}, attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": 2,
-                                                            "required_sweeps": required})
+        empty = xr.Dataset({"state": done["state"]},
+                           attrs={**done.attrs, "sweeps": 0, "cpu_seconds": 0.0, "stage": int(SeedStage.EXTENSION),
+                                  "required_sweeps": required})
         write_atomic(empty, out)
         return
     batch_size = int(done.attrs["batch_size"])
     ds = sample_chain(spec.case, spec.sampler, extra, 0, extra // batch_size, spec.seed, chain, quiet=False,
-                      start=done["state"].values, stage=2, setup=load_setup(spec.case, setup),
+                      start=done["state"].values, stage=SeedStage.EXTENSION, setup=load_setup(spec.case, setup),
                       attrs={"cap_hit": int(planned["cap_hit"]), "required_sweeps": required})
     write_atomic(ds, out)
 
@@ -192,8 +207,8 @@ def extension_job(spec: ChainSpec, chain: int, setup: str, production: str, plan
 def _chains(production: list[str], extensions: list[str], extension_plan: str | None = None) -> list[xr.Dataset]:
     """Each production chain joined with its extension and its packing's second planning round."""
     extensions = list(extensions) or [None] * len(production)
-    second = json.loads(Path(extension_plan).read_text()) if extension_plan else None
-    return [join_extension(xr.load_dataset(p), xr.load_dataset(e) if e else None, second)
+    second = read_json(extension_plan) if extension_plan else None
+    return [join_extension(read_dataset(p), read_dataset(e) if e else None, second)
             for p, e in zip(production, extensions)]
 
 
@@ -203,7 +218,7 @@ def merge_job(run: Run, loaded: list[str], unloaded: list[str], out: str, loaded
     """The response dataset of one case from its chains (and its baseline's), each joined
     with its extension; the plans are the packings' second planning rounds, the summaries
     their production chains' (reused where no extension ran)."""
-    summaries = tuple(xr.load_dataset(p) if p else None for p in (loaded_summary, unloaded_summary))
+    summaries = tuple(read_dataset(p) if p else None for p in (loaded_summary, unloaded_summary))
     ds = merge_chains(run.case, _chains(loaded, loaded_extensions, loaded_plan),
                       _chains(unloaded, unloaded_extensions, unloaded_plan) or None,
                       config=run.params(), target=precision_target(run), history=_history("merge_job"),
@@ -222,7 +237,7 @@ def state_job(spec: ChainSpec, sweeps: int, out: str) -> None:
 def collapse_job(responses: list[str], interior_depths, edge_depths, out_json: str, out_csv: str) -> None:
     """The scaling-collapse fits of the p2 = 0 cases."""
     from .analysis import collapse, collapse_table
-    datasets = [xr.load_dataset(p) for p in responses]
+    datasets = [read_dataset(p) for p in responses]
     result = collapse(datasets, interior_depths, edge_depths)
     result["cases"] = [{"N": int(d.attrs["N"]), "converged": int(d.attrs["converged"]),
                         "rhat_max": float(d.attrs["rhat_max"]), "ess_min": float(d.attrs["ess_min"])} for d in datasets]
@@ -238,21 +253,21 @@ def _write_analysis(result: dict, rows: list[dict], out_json: str, out_csv: str)
 def penetration_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Decay fits and widths of the lattice-direction peaks of the pressure cases."""
     from .analysis import penetration, penetration_table
-    result = penetration([xr.load_dataset(p) for p in responses])
+    result = penetration([read_dataset(p) for p in responses])
     _write_analysis(result, penetration_table(result), out_json, out_csv)
 
 
 def friction_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Edge, contrast and peak width at z = 1/2 of the friction cases, against mu."""
     from .analysis import friction, friction_table
-    result = friction([xr.load_dataset(p) for p in responses])
+    result = friction([read_dataset(p) for p in responses])
     _write_analysis(result, friction_table(result), out_json, out_csv)
 
 
 def force_distribution_job(responses: list[str], out_json: str, out_csv: str) -> None:
     """Tail fits of the contact-force distribution P(f) per case and contact class."""
     from .analysis import force_distribution, force_distribution_table
-    result = force_distribution([xr.load_dataset(p) for p in responses])
+    result = force_distribution([read_dataset(p) for p in responses])
     _write_analysis(result, force_distribution_table(result), out_json, out_csv)
 
 
@@ -264,11 +279,11 @@ def findings_job(fig3: list[str], fig4: list[str], fig6: list[str], width: list[
     from .claims import findings, findings_markdown
 
     def load(paths):
-        return [xr.load_dataset(p) for p in paths]
+        return [read_dataset(p) for p in paths]
 
-    rows = findings(load(fig3), load(fig4), load(fig6), json.loads(Path(collapse).read_text()), profile_F_over_p,
-                    tuple(load(width)) if width else None, json.loads(Path(penetration_json).read_text()),
-                    json.loads(Path(force_json).read_text()))
+    rows = findings(load(fig3), load(fig4), load(fig6), read_json(collapse), profile_F_over_p,
+                    tuple(load(width)) if width else None, read_json(penetration_json),
+                    read_json(force_json))
     header = ("# Findings: the paper's claims, measured\n\n"
               f"Generated by the pipeline (rule `findings`, `hexresponse.claims`) from {results_dir}/ "
               f"at git {git_commit()}; do not edit by hand.\n\n" + CLAIMS_DOC)
@@ -283,11 +298,11 @@ def figure_job(name: str, params: dict, stem, responses: list[str] = (), state: 
     entry = FIGURES[name]
     inputs = dict(params)
     if entry.responses:
-        inputs["responses"] = [xr.load_dataset(p) for p in responses]
+        inputs["responses"] = [read_dataset(p) for p in responses]
     if entry.state:
-        inputs["state"] = xr.load_dataset(state)
+        inputs["state"] = read_dataset(state)
     for analysis in entry.analyses:
-        inputs[analysis] = json.loads(Path(analyses[analysis]).read_text())
+        inputs[analysis] = read_json(analyses[analysis])
     getattr(figures, name)(stem=stem, **inputs)
 
 
@@ -295,25 +310,25 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
     """One row per case: converged or not, R-hat, ESS, CPU time, error target met or not."""
     rows = []
     for path in responses:
-        with xr.open_dataset(path) as d:
-            a = d.attrs
-            rows.append({"case": Case.from_attrs(a).name,
-                         "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
-                         "rhat_worst_ij": f"({int(a.get('rhat_worst_i', -1))}, {int(a.get('rhat_worst_j', -1))})",
-                         "rhat_worst_chains": a.get("rhat_worst_chains", ""),
-                         "ess_bulk_min": float(a.get("ess_bulk_min", a["ess_min"])),
-                         "ess_tail_min": float(a.get("ess_tail_min", np.nan)),
-                         "ess_worst_ij": f"({int(a.get('ess_worst_i', -1))}, {int(a.get('ess_worst_j', -1))})",
-                         "ess_worst_chains": a.get("ess_worst_chains", ""),
-                         "sampler": a["sampler"], "chains": int(a["chains"]),
-                         "sweeps_per_chain": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
-                         "max_G_err": float(d.G_err.max()),
-                         "target_abs_err": float(a.get("target_abs_err", np.nan)),
-                         "target_rel_err": float(a.get("target_rel_err", np.nan)),
-                         "target_met": int(a.get("target_met", -1)),
-                         "target_worst_ratio": float(a.get("target_worst_ratio", np.nan)),
-                         "cap_hit": bool(int(a.get("cap_hit", 0))),
-                         "sweeps_needed": int(a.get("sweeps_needed", -1))})
+        d = read_dataset(path)
+        a = d.attrs
+        rows.append({"case": Case.from_attrs(a).name,
+                     "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
+                     "rhat_worst_ij": f"({int(a.get('rhat_worst_i', -1))}, {int(a.get('rhat_worst_j', -1))})",
+                     "rhat_worst_chains": a.get("rhat_worst_chains", ""),
+                     "ess_bulk_min": float(a.get("ess_bulk_min", a["ess_min"])),
+                     "ess_tail_min": float(a.get("ess_tail_min", np.nan)),
+                     "ess_worst_ij": f"({int(a.get('ess_worst_i', -1))}, {int(a.get('ess_worst_j', -1))})",
+                     "ess_worst_chains": a.get("ess_worst_chains", ""),
+                     "sampler": a["sampler"], "chains": int(a["chains"]),
+                     "sweeps_per_chain": int(a["sweeps"]), "cpu_seconds": float(a["cpu_seconds"]),
+                     "max_G_err": float(d.G_err.max()),
+                     "target_abs_err": float(a.get("target_abs_err", np.nan)),
+                     "target_rel_err": float(a.get("target_rel_err", np.nan)),
+                     "target_met": int(a.get("target_met", -1)),
+                     "target_worst_ratio": float(a.get("target_worst_ratio", np.nan)),
+                     "cap_hit": bool(int(a.get("cap_hit", 0))),
+                     "sweeps_needed": int(a.get("sweeps_needed", -1))})
     table = pd.DataFrame(rows)
     unconverged = int((~table.converged).sum())
     if unconverged:  # each case was warned about at its merge; the summary says how many

@@ -8,7 +8,7 @@ import numpy as np
 
 from ..case import Case
 from ..feasibility import Hull, analyse
-from ..io import atomic_file
+from ..io import atomic_file, reading
 from .base import SamplerError
 from .directions import (
     FLOW_FRAME_SCALES,
@@ -79,7 +79,7 @@ def save_setup(setup: Setup, path) -> None:
 
 def load_setup(case: Case, path) -> Setup:
     """Read a setup written by `save_setup`; SamplerError if it belongs to another packing."""
-    with np.load(path) as z:
+    with reading(path), np.load(path) as z:
         hull = Hull(case.system, z["positive"], z["interior"], float(z["margin"]))
         directions = None
         if "groups" in z:
