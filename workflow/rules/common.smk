@@ -107,17 +107,3 @@ def chain_resources(sweeps):
 def merge_resources():
     return dict(mem_mb=lambda w: int(COSTS[w.case].merge_mb) + 1)
 
-
-# snakemake's rate limit (--max-jobs-per-timespan, 100/1s unless a profile says otherwise)
-# re-arms a threading.Timer on every pass of its scheduler, and those timers are not daemon
-# threads: snakemake then spends CPU the jobs could use, and exits only when the last one
-# has fired (profiles/default, which sets 1000/10s). A local run has nothing to protect by
-# that limit, so it goes there; a cluster run keeps it (the executor's submission rate).
-onstart:
-    if workflow.local_exec:
-        if hasattr(workflow.scheduler, "job_rate_limiter"):
-            workflow.scheduler.job_rate_limiter = None
-        else:
-            import warnings
-
-            warnings.warn("this snakemake has no job_rate_limiter: the local run keeps its rate limit")
