@@ -310,7 +310,8 @@ def test_each_chain_job_plans_its_packings_first_round_from_all_the_pilots(tmp_p
     from hexresponse.response import plan_sweeps
 
     case = Case.build(3, 1.0, 1.0, 2.0, P=5)
-    run = Run(case, "hitandrun", 2, 64, 64, 32, 1, target_abs_err=0.02, max_sweeps=4096, F_ref=2.0)
+    run = Run(case=case, sampler="hitandrun", chains=2, sweeps=64, burn_in=64, batches=32, seed=1,
+              target_abs_err=0.02, max_sweeps=4096, F_ref=2.0)
     spec = run.chain_spec()
     jobs.prepare_job(spec, tmp_path / "setup.npz")
     jobs.pilots_job(spec, 2, tmp_path / "setup.npz", tmp_path / "pilots")

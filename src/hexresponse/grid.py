@@ -140,9 +140,11 @@ class Run:
     def from_params(cls, p: dict) -> Run:
         spec = ChainSpec.from_params(p)
         depths = tuple(tuple(d) for d in p["collapse_depths"]) if p.get("collapse_depths") else ((), ())
-        return cls(spec.case, spec.sampler, int(p["chains"]), int(p["sweeps"]), spec.burn_in, spec.batches, spec.seed,
-                   p.get("target_abs_err"), p.get("target_rel_err"), p.get("max_sweeps"), p.get("F_ref"), depths,
-                   p.get("target_ess"), p.get("max_work"))
+        return cls(case=spec.case, sampler=spec.sampler, chains=int(p["chains"]), sweeps=int(p["sweeps"]),
+                   burn_in=spec.burn_in, batches=spec.batches, seed=spec.seed,
+                   target_abs_err=p.get("target_abs_err"), target_rel_err=p.get("target_rel_err"),
+                   max_sweeps=p.get("max_sweeps"), F_ref=p.get("F_ref"), collapse_depths=depths,
+                   target_ess=p.get("target_ess"), max_work=p.get("max_work"))
 
 
 def _settings(entry: dict, defaults: dict, label: str) -> dict:
@@ -205,9 +207,10 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)
-        run = Run(case, sampler, s["chains"], s["sweeps"], s["burn_in"], s["batches"], s["seed"],
-                  s.get("target_abs_err"), s.get("target_rel_err"), s.get("max_sweeps"), None, depths,
-                  s.get("target_ess"), s.get("max_work"))
+        run = Run(case=case, sampler=sampler, chains=s["chains"], sweeps=s["sweeps"], burn_in=s["burn_in"],
+                  batches=s["batches"], seed=s["seed"], target_abs_err=s.get("target_abs_err"),
+                  target_rel_err=s.get("target_rel_err"), max_sweeps=s.get("max_sweeps"), collapse_depths=depths,
+                  target_ess=s.get("target_ess"), max_work=s.get("max_work"))
         check_run_budget(run, config, label)
         if feasibility:
             for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
@@ -227,9 +230,7 @@ def baselines(runs: list[Run]) -> dict[str, Run]:
         if run.case.p2 == 0:
             continue
         base = run.case.unloaded()
-        candidate = Run(base, run.sampler, run.chains, run.sweeps, run.burn_in, run.batches, run.seed,
-                        run.target_abs_err, None, run.max_sweeps, run.case.F, target_ess=run.target_ess,
-                        max_work=run.max_work)
+        candidate = replace(run, case=base, target_rel_err=None, F_ref=run.case.F, collapse_depths=((), ()))
         old = out.get(base.name)
         if old is None or (candidate.sweeps, candidate.chains) > (old.sweeps, old.chains):
             out[base.name] = candidate

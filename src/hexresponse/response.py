@@ -104,30 +104,17 @@ class PrecisionTarget:
         return worst <= 1.0, worst
 
 
-# Pilot error estimates are noisy: the error target plans a quarter more. The ESS and R-hat
+# Pilot error estimates are noisy, so the error target plans a quarter more. The ESS and R-hat
 # plans need no margin: the smallest ESS over thousands of grains errs low already, and the
-# R-hat plan passes every grain at 95% by the union bound (the default grid's production
-# chains ended with R-hat at most 1.008 against the limit 1.01, planned with the margin).
+# R-hat plan passes every grain at 95% by the union bound.
 PLAN_SAFETY = 1.25
-# The first round's R-hat plan errs long: from the pilots' var(W) / max(within, between)^2 it
-# asked 1.3-2.0x the sweeps that the production chains' own ESS shows enough under pressure
-# (docs/statistics.md, "How long R-hat needs"). Where it reaches the cap, the first round stops
-# at this share of it and leaves the rest to the second round, which plans from the production
-# chains themselves. 0.6: at N = 40 under pressure (quick preset) 3072 of 5014 sweeps, where
-# the production chains' own ESS put P(some grain fails) at 6-22% per packing (0.2-1.2% at
-# 4096, the 0.8 before): about one such packing in two runs takes a second round, which costs
-# less than the 1024 sweeps x 16 chains saved in every run.
+# The pilots' R-hat plan errs long. Where it reaches the cap, the first round stops at this share
+# of the cap and leaves the rest to the second round, which plans from the production chains
+# themselves (docs/statistics.md, "How long R-hat needs"; history in CHANGELOG.md).
 FIRST_ROUND_SHARE = 0.6
-# The same plan errs long everywhere under pressure, not only at the cap. On the production
-# chains of the quick run of 2026-12-18, 11:11 (benchmarks/audit_rhat.py), the sweeps at which
-# every grain passes with 95% from each test's own ESS were 0.53-0.61 of the first round's
-# R-hat need at all twelve uncapped pressure packings (N = 20 and 30), and 0.43-0.45 of it at
-# N = 40: the billiard's batch means anticorrelate at a few lags, which the pilots' one ESS
-# cannot see ("How long R-hat needs"). So for the frictionless billiard (hit-and-run) the first
-# round plans R-hat at this share of that need; the error and ESS targets keep their plans, and
-# the second round, planned from the production chains, takes a packing that still misses. At
-# 0.7 of their sweeps those chains give P(some grain fails) = 0.1-1.2% per N = 20-30 packing,
-# about 6% over the twelve. Metropolis (p2 = 0) needed 0.83-0.93 of its plan: it keeps all.
+# For the frictionless billiard the plan errs long everywhere: its batch means anticorrelate at
+# a few lags, which the pilots' one ESS cannot see. The first round plans R-hat at this share of
+# the pilots' need; the error and ESS plans are kept whole, and Metropolis keeps all of its plan.
 BILLIARD_RHAT_SHARE = 0.7
 
 

@@ -308,25 +308,20 @@ def v_modes(system: ForceSystem, positive: np.ndarray) -> sp.csr_matrix:
 BOUNDARY_FRACTION = 8  # dense modes cost ~n_vars each (docs/performance.md)
 # Moves per sweep per direction, by group (wheels, patches, V, strips, dense complement).
 ONCE_EACH_RATES = (1.0, 1.0, 1.0, 1.0, 1.0 / BOUNDARY_FRACTION)
-# Chords alone (the frictionless default before the flow): the wall mode is the slowest and its
-# strips are cheap, so they move 8 times per sweep; the V modes cost most of a sweep, and half of
-# them keeps the lattice directions and the apex mixed (a quarter starved the apex at F/p = 15).
-# About 2-3x the worst grain's ESS per CPU second of ONCE_EACH_RATES at N = 30 under pressure
-# (benchmarks/bench_wall_mixing.py).
+# Chords alone, no flow: the wall mode is the slowest and its strips are cheap, so they move 8
+# times per sweep; the V modes cost most of a sweep, and half of them keeps the lattice
+# directions and the apex mixed (benchmarks/bench_wall_mixing.py).
 WALL_RATES = (1.0, 1.0, 0.5, 8.0, 1.0 / BOUNDARY_FRACTION)
 # The billiard flow per sweep (`billiard`): (time, persistence of the velocity); NO_FLOW: none.
 NO_FLOW = (0.0, 0.0)
 # Frictionless default: the flow over the whole frame carries the global mixing (wall and apex
 # modes, the lattice directions), so the chords keep only the cheap local moves and the dense
-# complement, which with the wheels and patches span the null space. At N = 30 and 40 under
-# pressure about 6-7x the worst grain's ESS per CPU second of WALL_RATES (docs/performance.md).
+# complement, which with the wheels and patches span the null space (docs/performance.md).
 FLOW_RATES = (1.0, 1.0, 0.0, 0.0, 1.0 / BOUNDARY_FRACTION)
 WALL_FLOW = (0.1, 0.99)
 # The length of each kind's rows in the flow's frame (wheels, patches, V, strips). Any frame of
-# self-stresses keeps the flow exact, and a longer row moves its mode faster: the long V and strip
-# rows carry the collective modes that limit the chains (chords do not see a row's length). V x2
-# and strips x3: 1.4x the worst grain's ESS per sweep at N = 20, 30 and 40 under pressure, for
-# 1.16-1.3x the CPU (docs/performance.md).
+# self-stresses keeps the flow exact, and a longer row moves its mode faster: the long V and
+# strip rows carry the collective modes that limit the chains (docs/performance.md).
 UNSCALED_FRAME = (1.0, 1.0, 1.0, 1.0)
 FLOW_FRAME_SCALES = (1.0, 1.0, 2.0, 3.0)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
