@@ -44,8 +44,6 @@ def test_merged_density_integrates_to_one_with_the_overflow():
     merged = force_distribution(chains)
     total = merged.P_f.sum("f") * FORCE_BIN_WIDTH + merged.P_f_overflow
     assert np.allclose(total, 1.0) and np.all(merged.P_f_err > 0)
-    old = force_distribution([xr.Dataset()])                  # chains from before the counts: NaN, not an error
-    assert np.all(np.isnan(old.P_f))
 
 
 def test_tail_fit_recovers_alpha_and_c_and_stops_at_untrusted_bins():

@@ -8,6 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from hexresponse.case import Case
+from hexresponse.forces import FORCE_BINS, FORCE_CLASSES
 from hexresponse.response import (
     BILLIARD_RHAT_SHARE,
     FIRST_ROUND_SHARE,
@@ -83,6 +84,10 @@ def test_precision_target_checks_absolute_and_relative_errors():
     assert not PrecisionTarget().active and PrecisionTarget().check(G, err)[0]
 
 
+# a synthetic chain's contact-force counts (P(f) is not what these tests are about)
+NO_COUNTS = (("force_class", "force_bin"), np.zeros((len(FORCE_CLASSES), FORCE_BINS + 1), np.int64))
+
+
 def _chains(case, offsets, seed=0, B=1024, size=2):
     """Synthetic chain datasets: independent normal W around 1 + offset per chain."""
     pk = case.packing
@@ -92,7 +97,7 @@ def _chains(case, offsets, seed=0, B=1024, size=2):
         W = 1.0 + offset + rng.normal(0.0, 0.1, (B * size, pk.n_grains))
         batch = W.reshape(B, size, -1).mean(axis=1)
         out.append(xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
-                               "W_var": (("i", "j"), pk.to_grid(W.var(axis=0)))},
+                               "W_var": (("i", "j"), pk.to_grid(W.var(axis=0))), "force_counts": NO_COUNTS},
                               attrs={"batch_size": size, "sampler": "synthetic", "sweeps": B * size, "burn_in": 0,
                                      "seed": 0, "seed_entropy": "[0]", "seed_spawn_key": "[0]", "acceptance": 1.0,
                                      "cpu_seconds": 1.0}))
@@ -222,7 +227,7 @@ def test_an_extension_joins_its_chain_as_one_longer_chain():
         batch = W[rows].reshape(-1, 10, pk.n_grains).mean(axis=1)
         return xr.Dataset({"W_batch": (("batch", "i", "j"), pk.to_grid(batch)),
                            "W_var": (("i", "j"), pk.to_grid(W[rows].var(axis=0))),
-                           "state": ("variable", np.full(3, float(stage)))},
+                           "state": ("variable", np.full(3, float(stage))), "force_counts": NO_COUNTS},
                           attrs={"batch_size": 10, "sweeps": W[rows].shape[0], "cpu_seconds": 1.0, "stage": stage})
     joined = join_extension(chain(slice(0, 400), 1), chain(slice(400, 640), 2))
     whole = chain(slice(0, 640), 1)
@@ -307,7 +312,20 @@ def test_the_merge_reuses_a_stored_summary_of_the_same_chains_and_only_of_them(t
     tampered["mean"] += 1.0
     shifted = merge_chains(case, loaded, unloaded, summaries=(tampered, stored[1]))
     assert np.nanmax(np.abs(shifted["W"].values - fresh["W"].values - 1.0)) < 1e-12
-    # a summary written before a field existed is summarised afresh, not misread
-    older = tampered.drop_vars("ess_folded")
-    assert np.array_equal(merge_chains(case, loaded, unloaded, summaries=(older, stored[1]))["W"].values,
-                          fresh["W"].values, equal_nan=True)
+
+
+def test_a_file_of_another_format_version_is_refused_by_name(tmp_path):
+    """Files carry layout.FORMAT_VERSION; another version's (or one with none) is refused in one
+    line naming it, where it is read, not misread."""
+    from hexresponse.io import OtherVersion, read_dataset, write_atomic
+    from hexresponse.layout import FORMAT_VERSION
+    case = Case.build(2, 1.0, 1.0, 3.0)
+    chain = sample_chain(case, "hitandrun", 32, 0, 32, 0, 0)
+    write_atomic(chain, tmp_path / "chain.nc")
+    assert int(read_dataset(tmp_path / "chain.nc").attrs["format_version"]) == FORMAT_VERSION
+    for name, version in (("old.nc", FORMAT_VERSION - 1), ("none.nc", None)):
+        ds = chain.assign_attrs(format_version=version) if version is not None else chain
+        ds.to_netcdf(tmp_path / name)
+        with pytest.raises(OtherVersion) as err:
+            read_dataset(tmp_path / name)
+        assert str(tmp_path / name) in str(err.value) and "delete it and rerun" in str(err.value)

@@ -6,6 +6,7 @@ import pytest
 from hexresponse.case import Case
 from hexresponse.exact import exact_response
 from hexresponse.feasibility import dispersed_point
+from hexresponse.io import OtherVersion
 from hexresponse.samplers import SamplerError, run_chain
 from hexresponse.statistics import summarise
 
@@ -263,7 +264,7 @@ def test_metropolis_moves_the_free_q_of_every_loaded_grain_whatever_the_start():
         assert engine.max_drift == 0.0
 
 
-def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_once_each(tmp_path):
+def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_setups_keep_them(tmp_path):
     from hexresponse.samplers import load_setup, prepare, save_setup
     from hexresponse.samplers.directions import (
         FLOW_FRAME_SCALES,
@@ -272,7 +273,6 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
         FRICTION_RATES,
         NO_FLOW,
         ONCE_EACH_RATES,
-        UNSCALED_FRAME,
         WALL_FLOW,
         WALL_RATES,
     )
@@ -303,16 +303,15 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_old_setups_keep_
     assert pressure.n_strip > 0 and pressure.groups()[1][3] == 4 * pressure.n_strip
     assert no_top.n_strip > prepare(no_top_case, "hitandrun", {"with_exchange_modes": False}).directions.n_strip
     assert pressure.flow == no_top.flow == NO_FLOW
-    # a setup written before rates (or the flow) were stored moved every direction once per sweep
+    # a stored setup keeps its rates, flow and frame; one of another format version is refused
     save_setup(setup, tmp_path / "setup.npz")
-    with np.load(tmp_path / "setup.npz") as z:
-        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k not in ("rates", "flow", "frame_scales")})
     assert load_setup(case, tmp_path / "setup.npz").directions.rates == FLOW_RATES
     assert load_setup(case, tmp_path / "setup.npz").directions.flow == WALL_FLOW
     assert load_setup(case, tmp_path / "setup.npz").directions.frame_scales == FLOW_FRAME_SCALES
-    assert load_setup(case, tmp_path / "old.npz").directions.rates == ONCE_EACH_RATES
-    assert load_setup(case, tmp_path / "old.npz").directions.flow == NO_FLOW
-    assert load_setup(case, tmp_path / "old.npz").directions.frame_scales == UNSCALED_FRAME
+    with np.load(tmp_path / "setup.npz") as z:
+        np.savez(tmp_path / "old.npz", **{k: z[k] for k in z.files if k != "format_version"})
+    with pytest.raises(OtherVersion, match="old.npz was written by another version"):
+        load_setup(case, tmp_path / "old.npz")
 
 
 NO_STOP = np.zeros(1, np.uint8)  # the kernels' stop flag, never set here

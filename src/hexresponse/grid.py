@@ -22,7 +22,7 @@ import numpy as np
 from .case import Case, CaseError
 from .cost import CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
-from .layout import Layout
+from .layout import FORMAT_VERSION, Layout
 from .samplers import default_sampler, metropolis_refusal, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
@@ -73,8 +73,10 @@ class ChainSpec:
     seed: int
 
     def params(self) -> dict:
+        """The chain's settings as a plain dict (snakemake reruns a rule whose params change): the
+        file format's version is one, so a new version resamples."""
         return {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
-                "seed": self.seed}
+                "seed": self.seed, "format_version": FORMAT_VERSION}
 
     @classmethod
     def from_params(cls, p: dict) -> ChainSpec:

@@ -25,7 +25,7 @@ import xarray as xr
 
 from . import __version__
 from .case import Case
-from .layout import RESPONSE_VARIABLES
+from .layout import FORMAT_VERSION, RESPONSE_VARIABLES
 from .statistics import response_and_error
 
 CONVENTIONS = "CF-1.10"
@@ -44,8 +44,24 @@ class DamagedFile(ValueError):
     def __init__(self, path, reason: str):
         self.path = str(path)
         self.reason = reason
-        super().__init__(f"{path} is damaged or truncated ({reason}): delete it and rerun, "
-                         "and snakemake rebuilds it")
+        super().__init__(self._message())
+
+    def _message(self) -> str:
+        return f"{self.path} is damaged or truncated ({self.reason}): delete it and rerun, and snakemake rebuilds it"
+
+
+class OtherVersion(DamagedFile):
+    """A result file written by another version of the package (`layout.FORMAT_VERSION`)."""
+
+    def _message(self) -> str:
+        return (f"{self.path} was written by another version of hexresponse ({self.reason}, this one reads "
+                f"{FORMAT_VERSION}): delete it and rerun, and snakemake rebuilds it")
+
+
+def check_version(path, version) -> None:
+    """OtherVersion unless `version` (a file's format_version, None where it has none) is this one's."""
+    if version is None or int(version) != FORMAT_VERSION:
+        raise OtherVersion(path, "no format version" if version is None else f"format version {int(version)}")
 
 
 # what netCDF4, HDF5, numpy's .npz and json raise on a truncated or corrupt file
@@ -58,13 +74,16 @@ def _reason(err: Exception) -> str:
 
 
 def read_dataset(path) -> xr.Dataset:
-    """A netCDF file read whole into memory; DamagedFile if it cannot be."""
+    """A netCDF file the package wrote, read whole into memory; DamagedFile if it cannot be,
+    OtherVersion if another version wrote it."""
     try:
-        return xr.load_dataset(path, engine="netcdf4")
+        ds = xr.load_dataset(path, engine="netcdf4")
     except FileNotFoundError:
         raise
     except _READ_ERRORS as err:
         raise DamagedFile(path, _reason(err)) from None
+    check_version(path, ds.attrs.get("format_version"))
+    return ds
 
 
 def read_json(path):
@@ -82,7 +101,7 @@ def reading(path):
     """Around code that reads `path` itself (numpy's .npz): its errors become DamagedFile."""
     try:
         yield
-    except FileNotFoundError:
+    except (FileNotFoundError, DamagedFile):
         raise
     except _READ_ERRORS as err:
         raise DamagedFile(path, _reason(err)) from None
@@ -191,9 +210,9 @@ def atomic_directory(path):
 
 
 def write_atomic(ds: xr.Dataset, path) -> None:
-    """Write netCDF atomically."""
+    """Write netCDF atomically, stamped with the package's `format_version`."""
     with atomic_file(path) as tmp:
-        ds.to_netcdf(tmp, engine="netcdf4")
+        ds.assign_attrs(format_version=FORMAT_VERSION).to_netcdf(tmp, engine="netcdf4")
 
 
 def write_text_atomic(path, text: str) -> None:

@@ -316,7 +316,7 @@ def convergence_job(responses: list[str], out_csv: str) -> None:
                      "converged": bool(int(a["converged"])), "rhat_max": float(a["rhat_max"]),
                      "rhat_worst_ij": f"({int(a.get('rhat_worst_i', -1))}, {int(a.get('rhat_worst_j', -1))})",
                      "rhat_worst_chains": a.get("rhat_worst_chains", ""),
-                     "ess_bulk_min": float(a.get("ess_bulk_min", a["ess_min"])),
+                     "ess_bulk_min": float(a["ess_bulk_min"]),
                      "ess_tail_min": float(a.get("ess_tail_min", np.nan)),
                      "ess_worst_ij": f"({int(a.get('ess_worst_i', -1))}, {int(a.get('ess_worst_j', -1))})",
                      "ess_worst_chains": a.get("ess_worst_chains", ""),

@@ -13,6 +13,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+# The version of every file the package writes (chain, pilot, summary, response and state
+# datasets, setups). A file of another version is refused with one message (`io.OtherVersion`),
+# and the sampling rules take it as a param, so a new version resamples. Bump it when what a
+# file holds, or what its numbers mean, changes (CHANGELOG.md).
+FORMAT_VERSION = 2
+
 FORCE_UNIT = "force"   # the unit of p1, p2 and F, whatever it is
 DIMENSIONLESS = "1"    # CF's unit of a pure number
 

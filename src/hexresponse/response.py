@@ -267,8 +267,7 @@ def join_extension(production: xr.Dataset, extension: xr.Dataset | None,
     batches = xr.concat([production["W_batch"], extension["W_batch"]], dim="batch")
     data = {"W_batch": batches.assign_coords(batch=np.arange(batches.sizes["batch"])),
             "W_var": W_var.clip(min=0.0), "state": extension["state"]}
-    if "force_counts" in production and "force_counts" in extension:
-        data["force_counts"] = production["force_counts"] + extension["force_counts"]
+    data["force_counts"] = production["force_counts"] + extension["force_counts"]
     joined = xr.Dataset(data, attrs=dict(production.attrs))
     joined.attrs["force_snapshots"] = (int(production.attrs.get("force_snapshots", 0))
                                        + int(extension.attrs.get("force_snapshots", 0)))
@@ -318,8 +317,7 @@ def summary_dataset(summary: ChainSummary, chains: list[xr.Dataset], history: st
 def stored_summary(chains: list[xr.Dataset], case: Case, stored: xr.Dataset | None = None) -> ChainSummary:
     """`chain_summary(chains, case)`, read from `stored` (a `summary_dataset`) where it is of these
     chains, else computed: a chain joined with its extension has more sweeps, so it is not."""
-    if (stored is None or stored.attrs.get("chains_key") != _chains_key(chains)
-            or not set(SUMMARY_FIELDS) <= set(stored.data_vars)):  # of other chains, or of an older release
+    if stored is None or stored.attrs["chains_key"] != _chains_key(chains):  # of other chains
         return chain_summary(chains, case)
     return ChainSummary(**{name: stored[name].values for name in SUMMARY_FIELDS},
                         informative=stored["informative"].values.astype(bool))
@@ -330,17 +328,12 @@ FORCE_CLASS_ATTRS = {"long_name": "class of contacts (forces.force_classes: regi
 
 def force_distribution(chains: list[xr.Dataset]) -> xr.Dataset:
     """P(f/<f>) per contact class, as a density, from the loaded chains' snapshot counts: the
-    mean of the chains' densities, with the standard error of that mean from their spread.
-    Chains written before the counts existed give an empty (all-NaN) distribution."""
+    mean of the chains' densities, with the standard error of that mean from their spread."""
     edges = FORCE_BIN_WIDTH * np.arange(FORCE_BINS + 1)
     coords = {"force_class": ("force_class", list(FORCE_CLASSES), FORCE_CLASS_ATTRS),
               "f": ("f", edges[:-1] + FORCE_BIN_WIDTH / 2, {"long_name": "bin centre of f/<f>", "units": "1"})}
     attrs = {"long_name": "density P(f/<f>) of the normal contact forces, per class", "units": "1"}
     err_attrs = {"long_name": "standard error of P_f", "units": "1"}
-    if not all("force_counts" in ds for ds in chains):
-        empty = np.full((len(FORCE_CLASSES), FORCE_BINS), np.nan)
-        dims = ("force_class", "f")
-        return xr.Dataset({"P_f": (dims, empty, attrs), "P_f_err": (dims, empty, err_attrs)}, coords=coords)
     counts = np.stack([ds["force_counts"].values for ds in chains]).astype(float)   # (C, class, bin + 1)
     totals = counts.sum(axis=2, keepdims=True)
     # a class with no contact (a small packing has no bulk) is NaN throughout, silently

@@ -8,14 +8,12 @@ import numpy as np
 
 from ..case import Case
 from ..feasibility import Hull, analyse
-from ..io import atomic_file, reading
+from ..io import atomic_file, check_version, reading
+from ..layout import FORMAT_VERSION
 from .base import SamplerError
 from .directions import (
     FLOW_FRAME_SCALES,
     FLOW_RATES,
-    NO_FLOW,
-    ONCE_EACH_RATES,
-    UNSCALED_FRAME,
     WALL_FLOW,
     DirectionSet,
     direction_set,
@@ -67,7 +65,8 @@ def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup
 
 def save_setup(setup: Setup, path) -> None:
     """Write the setup atomically."""
-    arrays = {"positive": setup.hull.positive, "interior": setup.hull.interior, "margin": setup.hull.margin}
+    arrays = {"positive": setup.hull.positive, "interior": setup.hull.interior, "margin": setup.hull.margin,
+              "format_version": FORMAT_VERSION}
     d = setup.directions
     if d is not None:
         arrays.update(indptr=d.indptr, indices=d.indices, values=d.values,
@@ -80,14 +79,13 @@ def save_setup(setup: Setup, path) -> None:
 def load_setup(case: Case, path) -> Setup:
     """Read a setup written by `save_setup`; SamplerError if it belongs to another packing."""
     with reading(path), np.load(path) as z:
+        check_version(path, z["format_version"] if "format_version" in z else None)
         hull = Hull(case.system, z["positive"], z["interior"], float(z["margin"]))
         directions = None
         if "groups" in z:
-            rates = tuple(map(float, z["rates"])) if "rates" in z else ONCE_EACH_RATES  # older setups moved each once
-            flow = tuple(map(float, z["flow"])) if "flow" in z else NO_FLOW
-            scales = tuple(map(float, z["frame_scales"])) if "frame_scales" in z else UNSCALED_FRAME
-            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]), rates, flow,
-                                      scales)
+            directions = DirectionSet(z["indptr"], z["indices"], z["values"], *map(int, z["groups"]),
+                                      tuple(map(float, z["rates"])), tuple(map(float, z["flow"])),
+                                      tuple(map(float, z["frame_scales"])))
     if hull.positive.shape != (case.system.n_vars,):
         raise SamplerError(f"{case.describe()}: the setup file {path} belongs to another packing")
     return Setup(hull, directions)
