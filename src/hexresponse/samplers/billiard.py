@@ -85,14 +85,14 @@ def chord_widths(fr: Frame, f: np.ndarray) -> np.ndarray:
 
 
 def width_scale(fr: Frame, f: np.ndarray, width: float) -> np.ndarray:
-    """(n_rows,) min(1, chord / width) per frame row, the chord through f along the row.
+    """(n_rows,) min(1, chord / width)^2 per frame row, the chord through f along the row.
 
-    A row's modes reflect about |u| / chord times per unit time. Where the polytope is a thin
+    A row of length s reflects about s / chord times per unit time. Where the polytope is a thin
     slab (a top pressure p2 << p1: the forces it alone carries span ~p2), rows of length one
-    would reflect ~1/p2 times per sweep; shortened to their chord they reflect at most
-    ~1/width times, whatever the loads. Any frame keeps the flow exact, so this changes its
-    speed along thin modes only, never the measure."""
-    return np.minimum(1.0, chord_widths(fr, f) / width)
+    would reflect ~1/p2 times per sweep. Scaled so, a row reflects at most ~1/width times per
+    unit time, and ever less the thinner it is (chord / width^2), whatever the loads. Any frame
+    keeps the flow exact, so this changes its speed along thin modes only, never the measure."""
+    return np.minimum(1.0, chord_widths(fr, f) / width) ** 2
 
 
 def flow_work(fr: Frame, flow_time: float) -> int:

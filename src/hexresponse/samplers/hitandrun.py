@@ -107,9 +107,12 @@ def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, cou
 
 
 # The chord, in units of the loads (`Loads.unit`), below which a frame row is shortened in the
-# flow (`billiard.width_scale`): under pressure every row's chord is 0.4 or more, so this acts
-# only where the polytope is a thin slab (p2 << p1) and bounds the reflections per sweep there.
-FLOW_WIDTH = 1e-2
+# flow (`billiard.width_scale`). Under pressure every row's chord is 0.4 or more, so ordinary
+# cases keep their frame; where the polytope is a thin slab (p2 << p1) it bounds the reflections
+# per sweep: at N = 10, 0.7-3.2 ms a sweep at p2 = 1e-2 to 1e-9, where 1e-2 gave 6.5-12.9 ms and
+# no shortening 131 ms at p2 = 1e-3. It also shortens the short rows of the piston wall at p2 = 0
+# (N = 20: 1.5 ms a sweep instead of 6.1).
+FLOW_WIDTH = 0.05
 
 
 class HitAndRunEngine:
