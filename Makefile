@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures findings test lint pytest ci-grid bench-hopsy slurm-local
+.PHONY: install figures findings docs test lint pytest ci-grid bench-hopsy slurm-local
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -21,10 +21,14 @@ figures: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default
 
 # docs/findings.md: the claims page of the paper grid under the paper preset (every case
-# converged, every G error <= 0.005; about 27 min here from nothing), regenerated from its results
+# converged, every G error <= 0.005), regenerated from its results
 findings: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --config preset=paper
 	cp results/analysis/findings.md docs/findings.md
+
+# the tables the docs quote from benchmarks/records/, and config/README.md from the schema
+docs: $(STAMP)
+	$(PY) benchmarks/render_docs.py
 
 # the reduced grid through a real one-node SLURM cluster on this machine (root; opt-in)
 slurm-local: $(STAMP)

@@ -18,7 +18,7 @@ $defs:
       P: {type: integer, minimum: 3, description: "grains in even layers, odd (default 2N + 1)"}
       p1: {type: number, minimum: 0, description: side pressure}
       p2: {type: number, minimum: 0, description: top pressure}
-      F: {type: number, exclusiveMinimum: 0, description: point overload on the top grain (0, j0)}
+      F: {type: number, exclusiveMinimum: 0, description: "point overload on the top grain (0, j0)"}
       right_wall: {type: string, enum: [rigid, piston], description: "rigid: a free reaction >= 0; piston: p1"}
       mu: {type: number, minimum: 0, maximum: 1.0e+6, description: "Coulomb friction between grains, |t| <= mu n (default 0: frictionless, exactly the frictionless model); walls and floor stay frictionless; needs hitandrun; 1e6 is the no-sliding limit to ~1e-6"}
     unevaluatedProperties: false
@@ -32,10 +32,10 @@ $defs:
     properties:
       sampler: {$ref: "#/$defs/sampler"}
       chains: {type: integer, minimum: 2, description: independent chains per packing (error bars need at least 2)}
-      sweeps: {type: integer, minimum: 32, description: the shortest production chain, in sweeps}
-      burn_in: {type: integer, minimum: 32, description: sweeps of the pilot chain, which burns the chain in and plans its length}
+      sweeps: {type: integer, minimum: 32, description: "the shortest production chain, in sweeps"}
+      burn_in: {type: integer, minimum: 32, description: "sweeps of the pilot chain, which burns the chain in and plans its length"}
       batches: {type: integer, minimum: 32, description: 'the fewest batch means stored per production chain (the plan may store more, response.chain_layout)'}
-      seed: {type: integer, minimum: 0, description: user seed; each chain's stream derives from it, the grid point and the chain index}
+      seed: {type: integer, minimum: 0, description: "user seed; each chain's stream derives from it, the grid point and the chain index"}
       target_abs_err: {type: [number, "null"], exclusiveMinimum: 0, description: "standard error wanted on every G; chains are planned from the pilot"}
       target_rel_err: {type: [number, "null"], exclusiveMinimum: 0, description: "relative error wanted on the collapse values (p2 = 0 cases)"}
       max_sweeps: {type: integer, minimum: 32, description: "cap on the planned sweeps per chain, extensions included"}
