@@ -72,27 +72,28 @@ def frame(indptr: np.ndarray, indices: np.ndarray, values: np.ndarray, n_rows: i
                  cols.indptr.astype(np.int64), cols.indices.astype(np.int64), cols.data.astype(np.float64))
 
 
-def chord_widths(fr: Frame, f: np.ndarray) -> np.ndarray:
-    """(n_rows,) the length of the chord through the state f (n_vars,) along each frame row."""
-    rows = np.repeat(np.arange(fr.row_ptr.shape[0] - 1), np.diff(fr.row_ptr))
+def chord_widths(row_ptr: np.ndarray, row_var: np.ndarray, row_value: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """(n_rows,) the length of the chord through the state f (n_vars,) along each row of a CSR
+    direction set (row_ptr (n_rows + 1,), row_var and row_value (nnz,))."""
+    rows = np.repeat(np.arange(row_ptr.shape[0] - 1), np.diff(row_ptr))
     with np.errstate(divide="ignore"):
-        t = -np.maximum(f[fr.row_var], 0.0) / fr.row_value
-    lo = np.full(rows.max(initial=-1) + 1, -np.inf)
+        t = -np.maximum(f[row_var], 0.0) / row_value
+    lo = np.full(row_ptr.shape[0] - 1, -np.inf)
     hi = np.full_like(lo, np.inf)
-    np.maximum.at(lo, rows[fr.row_value > 0], t[fr.row_value > 0])
-    np.minimum.at(hi, rows[fr.row_value < 0], t[fr.row_value < 0])
+    np.maximum.at(lo, rows[row_value > 0], t[row_value > 0])
+    np.minimum.at(hi, rows[row_value < 0], t[row_value < 0])
     return hi - lo
 
 
-def width_scale(fr: Frame, f: np.ndarray, width: float) -> np.ndarray:
-    """(n_rows,) min(1, chord / width)^2 per frame row, the chord through f along the row.
+def width_scale(chords: np.ndarray, width: float) -> np.ndarray:
+    """(n_rows,) min(1, chord / width)^2 per frame row, from each row's chord (`chord_widths`).
 
     A row of length s reflects about s / chord times per unit time. Where the polytope is a thin
     slab (a top pressure p2 << p1: the forces it alone carries span ~p2), rows of length one
     would reflect ~1/p2 times per sweep. Scaled so, a row reflects at most ~1/width times per
     unit time, and ever less the thinner it is (chord / width^2), whatever the loads. Any frame
     keeps the flow exact, so this changes its speed along thin modes only, never the measure."""
-    return np.minimum(1.0, chord_widths(fr, f) / width) ** 2
+    return np.minimum(1.0, chords / width) ** 2
 
 
 def flow_work(fr: Frame, flow_time: float) -> int:

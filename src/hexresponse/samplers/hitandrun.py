@@ -19,7 +19,7 @@ import scipy.sparse.linalg as spla
 
 from ..case import Case
 from .base import BALANCE_TOLERANCE, accumulate_frozen
-from .billiard import _flow, _refresh, flow_work, frame, width_scale
+from .billiard import _flow, _refresh, chord_widths, flow_work, frame, width_scale
 from .directions import DirectionSet
 
 
@@ -146,14 +146,16 @@ class HitAndRunEngine:
         self._velocity_drawn = False
         flow_time, persistence = directions.flow
         if flow_time > 0 and directions.frame_rows:
+            # each kind's row length, then shortened where the row's chord through the setup's
+            # centre is short (the same frame for every chain of the packing, whatever its start)
+            lengths = directions.frame_row_scale()
+            row_ptr = directions.indptr[:directions.frame_rows + 1]
+            nnz = row_ptr[-1]
+            values = directions.values[:nnz] * np.repeat(lengths, np.diff(row_ptr))
+            chords = chord_widths(row_ptr, directions.indices[:nnz], values, hull.interior[self.pos])
+            scale = width_scale(chords, FLOW_WIDTH)
             fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
-                       len(self.f), directions.frame_row_scale())
-            # shortened where the chord through the setup's centre is short (the same frame
-            # for every chain of the packing, whatever its start)
-            scale = width_scale(fr, hull.interior[self.pos], FLOW_WIDTH)
-            if scale.min() < 1.0:
-                fr = frame(directions.indptr, directions.indices, directions.values, directions.frame_rows,
-                           len(self.f), directions.frame_row_scale() * scale)
+                       len(self.f), lengths * scale if scale.min() < 1.0 else lengths)
             self.flow = (fr, np.zeros(directions.frame_rows), np.zeros(len(self.f)), float(flow_time),
                          float(persistence))
             self.work_per_sweep += flow_work(fr, flow_time)
