@@ -74,11 +74,7 @@ def _rows(node: dict, defs: dict, path: str, defaults, required=()):
         yield path, kind, default, text
     props = dict(node.get("properties", {}))
     if "items" in node:
-        items = node["items"]
-        items = {**defs[items["$ref"].split("/")[-1]], **items} if "$ref" in items else items
-        if "$ref" in items:
-            items = {**items, **defs[items["$ref"].split("/")[-1]]}
-        yield from _rows({k: v for k, v in items.items() if k != "$ref"}, defs, path + "[]", None)
+        yield from _rows(node["items"], defs, path + "[]", None)
         return
     for key, child in props.items():
         sub = defaults.get(key) if isinstance(defaults, dict) else None

@@ -73,38 +73,31 @@ def _reason(err: Exception) -> str:
     return f"{type(err).__name__}: {text[0][:200]}" if text else type(err).__name__
 
 
-def read_dataset(path) -> xr.Dataset:
-    """A netCDF file the package wrote, read whole into memory; DamagedFile if it cannot be,
-    OtherVersion if another version wrote it."""
-    try:
-        ds = xr.load_dataset(path, engine="netcdf4")
-    except FileNotFoundError:
-        raise
-    except _READ_ERRORS as err:
-        raise DamagedFile(path, _reason(err)) from None
-    check_version(path, ds.attrs.get("format_version"))
-    return ds
-
-
-def read_json(path):
-    """A JSON file; DamagedFile if it cannot be parsed."""
-    try:
-        return json.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise
-    except _READ_ERRORS as err:
-        raise DamagedFile(path, _reason(err)) from None
-
-
 @contextmanager
 def reading(path):
-    """Around code that reads `path` itself (numpy's .npz): its errors become DamagedFile."""
+    """Around code that reads `path`: its errors become DamagedFile (a missing file stays
+    FileNotFoundError)."""
     try:
         yield
     except (FileNotFoundError, DamagedFile):
         raise
     except _READ_ERRORS as err:
         raise DamagedFile(path, _reason(err)) from None
+
+
+def read_dataset(path) -> xr.Dataset:
+    """A netCDF file the package wrote, read whole into memory; DamagedFile if it cannot be,
+    OtherVersion if another version wrote it."""
+    with reading(path):
+        ds = xr.load_dataset(path, engine="netcdf4")
+    check_version(path, ds.attrs.get("format_version"))
+    return ds
+
+
+def read_json(path):
+    """A JSON file; DamagedFile if it cannot be parsed."""
+    with reading(path):
+        return json.loads(Path(path).read_text())
 
 
 def git_commit() -> str:
