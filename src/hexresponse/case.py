@@ -105,8 +105,8 @@ class Case:
 
     def in_units(self) -> Case:
         """The same packing with its loads in units of `unit`: what the samplers run on."""
-        u = self.unit
-        return Case(self.N, self.P, self.p1 / u, self.p2 / u, self.F / u, self.right_wall, self.mu)
+        loads = self.loads.in_units()
+        return Case(self.N, self.P, loads.p1, loads.p2, loads.F, self.right_wall, self.mu)
 
     def unloaded(self) -> Case:
         return Case(self.N, self.P, self.p1, self.p2, 0.0, self.right_wall, self.mu)

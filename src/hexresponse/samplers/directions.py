@@ -341,7 +341,7 @@ def boundary_modes(A: sp.csr_matrix, wheels: sp.csr_matrix, basis: sp.csr_matrix
     v = T x, each of length 1 (a basis then, not orthonormal). Friction needs it: in the cone
     variables A's tangential columns are mu times its normal ones, a spectrum over mu^2 that no
     fixed zero threshold separates; in (n, t) the columns are the unit normal and tangent.
-"""
+    """
     if basis is not None:
         modes = basis @ boundary_modes((A @ basis).tocsr(), (wheels @ basis).tocsr())
         norms = np.linalg.norm(modes, axis=0)
