@@ -1,12 +1,13 @@
 """Scaling of the worst grain's cost per independent sample with N, per regime and sampler.
 
 Run by hand:  .venv/bin/python benchmarks/bench_scaling.py [--N 10 20 40] [--length 1] [--add]
-                [--regimes p2=0 pressure] [--samplers metropolis hitandrun]
+                [--regimes p2=0 pressure] [--samplers metropolis metropolis-cone hitandrun]
 (--add keeps the record's rows at other (regime, sampler, N) and refits over all of them;
 --length scales every chain's sweeps and burn-in, `LENGTHS`.)
 
 Regimes: p2 = 0 (p1 = 2, F = 1) and pressure (p1 = p2 = 1, F = 10), rigid wall, P = 2N + 1;
-samplers: metropolis and hitandrun, each with its default moves. For each, 4 chains start at
+samplers: metropolis (its default curvature rule; metropolis-cone, the cone rule) and hitandrun.
+For each, 4 chains start at
 dispersed points and burn in (a run of its own, so the measured part is equilibrated), then run
 the measured sweeps in 1024 batches; R-hat over the measured part says whether the chains had
 mixed. Over every grain that fluctuates:
@@ -33,9 +34,12 @@ from hexresponse.samplers import prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
-SAMPLERS = ("metropolis", "hitandrun")
+# name: (sampler, options); "metropolis-cone" is Metropolis with the proposal widths of
+# `proposal_rule: cone`, for the side-by-side comparison with the default curvature rule
+SAMPLERS = {"metropolis": ("metropolis", {}), "metropolis-cone": ("metropolis", {"proposal_rule": "cone"}),
+            "hitandrun": ("hitandrun", {})}
 # (measured sweeps, burn-in) per chain at --length 1: many times the worst grain's tau of each
-# (Metropolis's grows to ~10^3 sweeps at N = 80; the billiard's stays ~20)
+# (Metropolis's reaches ~10^2-10^3 sweeps at N = 80; the billiard's stays ~20)
 LENGTHS = {"metropolis": (16384, 4096), "hitandrun": (4096, 1024)}
 SEED = 11
 COLUMNS = ["regime", "sampler", "N", "sweeps per chain", "burn-in", "R-hat max", "tau worst (sweeps)",
@@ -43,13 +47,14 @@ COLUMNS = ["regime", "sampler", "N", "sweeps per chain", "burn-in", "R-hat max",
 
 
 def _chain(args):
-    regime, sampler, N, chain, sweeps, burn_in = args
+    regime, name, N, chain, sweeps, burn_in = args
+    sampler, options = SAMPLERS[name]
     case = Case.build(N, *REGIMES[regime])
     setup = prepare(case, sampler)
     start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(SEED, chain, SeedStage.START)))
-    burnt = run_chain(case, sampler, burn_in, 0, 32, SEED, chain, start=start, setup=setup)
+    burnt = run_chain(case, sampler, burn_in, 0, 32, SEED, chain, start=start, setup=setup, options=options)
     measured = run_chain(case, sampler, sweeps, 0, 1024, SEED, chain, start=burnt.state, setup=setup,
-                         stage=SeedStage.CONTINUATION)
+                         stage=SeedStage.CONTINUATION, options=options)
     return burnt, measured
 
 
@@ -89,7 +94,7 @@ def main() -> int:
     parser.add_argument("--length", type=float, default=1.0, help="scales LENGTHS")
     parser.add_argument("--chains", type=int, default=4)
     parser.add_argument("--regimes", nargs="+", default=["p2=0", "pressure"], choices=["p2=0", "pressure"])
-    parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=SAMPLERS)
+    parser.add_argument("--samplers", nargs="+", default=list(SAMPLERS), choices=list(SAMPLERS))
     parser.add_argument("--add", action="store_true", help="keep the record's other rows")
     args = parser.parse_args()
     rows = []
@@ -97,14 +102,14 @@ def main() -> int:
         if regime.replace(" ", "") not in args.regimes:
             continue
         for sampler in args.samplers:
-            sweeps, burn_in = (int(args.length * n) // 32 * 32 for n in LENGTHS[sampler])
+            sweeps, burn_in = (int(args.length * n) // 32 * 32 for n in LENGTHS[SAMPLERS[sampler][0]])
             for N in args.N:
                 row = _measure(regime, sampler, N, sweeps, burn_in, args.chains)
                 print(" | ".join(map(str, row)), flush=True)
                 rows.append(row)
     if args.add:
         rows = with_recorded_rows("scaling", rows, 3)
-    rows.sort(key=lambda r: (list(REGIMES).index(r[0]), SAMPLERS.index(r[1]), r[2]))
+    rows.sort(key=lambda r: (list(REGIMES).index(r[0]), list(SAMPLERS).index(r[1]), r[2]))
     fits = exponents(rows)
     for fit in fits:
         print("exponent", " | ".join(map(str, fit)))

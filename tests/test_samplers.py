@@ -174,19 +174,53 @@ def test_dispersed_starts_are_exact_states_far_apart_and_reproducible(wall, p2, 
     assert r.max_drift < 1e-9
 
 
+@pytest.mark.parametrize("rule", ["curvature", "cone"])
 @pytest.mark.parametrize("N,P,p1,p2,F", [(3, 7, 2.0, 0.0, 1.0), (3, 7, 1.0, 0.0, 3.0), (2, 5, 1.0, 1.0, 3.0)])
-def test_random_walk_proposals_of_metropolis_are_exact(N, P, p1, p2, F):
+def test_random_walk_proposals_of_metropolis_are_exact(N, P, p1, p2, F, rule):
     """A small proposal scale puts every grain with a cone on the random-walk proposal; the
-    chain must still match the exact centroid (|z| <= 4)."""
+    chain must still match the exact centroid (|z| <= 4), under either width rule."""
     case = Case.build(N, p1, p2, F, P=P)
     exact = exact_response(case.packing, case.loads)["W"]
-    results = [run_chain(case, "metropolis", 16000, 1600, 64, 11, c, options={"proposal_scale": 0.5})
-               for c in range(4)]
+    options = {"proposal_scale": 0.5, "proposal_rule": rule}
+    results = [run_chain(case, "metropolis", 16000, 1600, 64, 11, c, options=options) for c in range(4)]
     assert results[0].extra["random_walk_grains"] > 0
     s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                   results[0].batch_size)
     z = (s.mean[s.informative] - exact[s.informative]) / s.err[s.informative]
     assert np.abs(z).max() <= 4.0
+
+
+@pytest.mark.parametrize("N,p1,p2,F", [(6, 2.0, 0.0, 1.0), (5, 1.0, 0.5, 3.0)])
+def test_the_conditional_curvature_is_the_second_derivative_of_the_log_jacobian(N, p1, p2, F):
+    """kappa_g, which sets the random walk's width, is minus the second derivative in q_g of
+    sum log W over the free q's, at the reference state (finite differences, other q fixed)."""
+    from hexresponse.qcoords import fixed_q
+    from hexresponse.samplers import metropolis, prepare
+
+    case = Case.build(N, p1, p2, F)
+    setup = prepare(case, "metropolis")
+    engine = metropolis.MetropolisEngine(case, setup, setup.hull.interior, proposal_scale=1.0)
+    qmap, t = engine.qmap, engine.tables
+    q = qmap.q_of(setup.hull.interior)
+    W, _ = qmap.loads_and_laterals(q)
+    jacobian = np.isnan(fixed_q(case.packing)) & (case.packing.layer_of < N) & (W > 0)
+    kappa = metropolis._conditional_curvature(np.append(q, 0.0), np.append(W, 0.0), t.movable, t.row_start,
+                                              t.upper_left, t.upper_right, t.layer_of, t.column_of)
+    assert kappa.min() >= 0 and kappa.max() > 0
+    for m, g in enumerate(t.movable):
+        delta = 1e-4 * min(q[g], 1 - q[g])
+
+        def log_jacobian(d, g=g):
+            shifted = q.copy()
+            shifted[g] += d
+            return np.log(qmap.loads_and_laterals(shifted)[0][jacobian]).sum()
+
+        second = (log_jacobian(delta) - 2 * log_jacobian(0.0) + log_jacobian(-delta)) / delta ** 2
+        assert -second == pytest.approx(kappa[m], rel=1e-3, abs=1e-6 * kappa.max())
+    # the width rule: half-width scale / sqrt(kappa), uniform where that reaches 1
+    step = t.step[t.movable]
+    assert np.array_equal(np.isinf(step), np.sqrt(kappa) <= 1.0)
+    assert np.allclose(step[np.isfinite(step)], 1.0 / np.sqrt(kappa[np.isfinite(step)]))
 
 
 @numba.njit

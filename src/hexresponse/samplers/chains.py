@@ -17,7 +17,8 @@ from .metropolis import MetropolisEngine
 from .setups import Setup, prepare
 
 ENGINES = {"metropolis": MetropolisEngine, "hitandrun": HitAndRunEngine}
-ENGINE_OPTIONS = {"metropolis": ("proposal_scale",), "hitandrun": ()}  # the rest of `options` go to prepare
+# the engine's own options; the rest of `options` go to prepare
+ENGINE_OPTIONS = {"metropolis": ("proposal_scale", "proposal_rule"), "hitandrun": ()}
 SAMPLERS = tuple(ENGINES)
 CHUNK_WORK = 2e6   # grain updates per kernel call: about 0.1 s, so that progress is logged often
 START_TOLERANCE = 1e-7  # relative imbalance a given start state may have
@@ -150,7 +151,7 @@ def run_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: in
     label : str, optional
         The progress line's name for the chain.
     options : dict, optional
-        Go to `prepare`, except the engine's own (`ENGINE_OPTIONS`: metropolis's proposal_scale).
+        Go to `prepare`, except the engine's own (`ENGINE_OPTIONS`: metropolis's proposal_scale and proposal_rule).
     start : ndarray, shape (n_vars,), optional
         A full force vector to start from (a pilot's last state); default the hull's interior point.
     stage : int

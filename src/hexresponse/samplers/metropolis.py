@@ -306,7 +306,50 @@ def _run_sweeps(n_sweeps, batch_size, state, checked_lateral, tables, scratch, b
     return worst
 
 
-PROPOSAL_SCALE = 2.5  # random-walk half-width x sqrt(movable grains in the cone); >= 1: the paper's uniform q
+# Random-walk half-width x the square root of the conditional's curvature at the reference
+# state (`_conditional_curvature`); where that is >= 1, the paper's uniform q
+PROPOSAL_SCALE = 4.0
+PROPOSAL_RULES = ("curvature", "cone")
+CONE_PROPOSAL_SCALE = 2.5  # the "cone" rule: half-width x sqrt(movable grains in the cone)
+
+
+@numba.njit(cache=True)
+def _conditional_curvature(q, W, movable, row_start, upper_left, upper_right, layer_of, column_of):
+    """(n_movable,) kappa_g = sum_h (dW_h/dq_g / W_h)^2 over the Jacobian grains h of g's cone.
+
+    With the other q fixed, every load of the cone is linear in q_g, so the log density
+    sum_h log W_h has second derivative -kappa_g there: 1/sqrt(kappa_g) is the width of q_g's
+    conditional. dW/dq_g runs down the cone by the loads' own recursion, from +W_g on g's
+    down-left neighbour and -W_g on its down-right one. q, W: (n_grains + 1,) with the ghost
+    grain last; the other arrays as in `_Tables`.
+    """
+    floor = row_start.shape[0] - 2
+    dW = np.zeros(W.shape[0])  # zero outside the cone being walked
+    kappa = np.zeros(movable.shape[0])
+    for m in range(movable.shape[0]):
+        g = movable[m]
+        for clear in (False, True):
+            lo = column_of[g]
+            hi = lo
+            for r in range(layer_of[g] + 1, floor + 1):
+                start = row_start[r]
+                n = row_start[r + 1] - start
+                lo, hi = _cone_row(r, lo, hi, n)
+                even_row = r & 1 == 0
+                for c in range(lo, hi + 1):
+                    h = start + c
+                    if clear:
+                        dW[h] = 0.0
+                        continue
+                    ul, ur = upper_left[h], upper_right[h]
+                    d = 0.0
+                    if ul >= 0:
+                        d += -W[g] if ul == g else (1.0 - q[ul]) * dW[ul]
+                    d += W[g] if ur == g else q[ur] * dW[ur]
+                    dW[h] = d
+                    if r < floor and not (even_row and (c == 0 or c == n - 1)) and W[h] > 0.0:
+                        kappa[m] += (d / W[h]) ** 2
+    return kappa
 
 
 def _cone_sizes(packing, is_movable: np.ndarray) -> np.ndarray:
@@ -360,19 +403,27 @@ def _carries_load(case: Case, hull) -> np.ndarray:
 class MetropolisEngine:
     """One chain of the paper's Metropolis, started from a full force vector.
 
-    A grain whose q moves many loads (a large cone, near the apex of the loaded triangle) has
-    a narrow conditional density prod W: uniform proposals are then almost always rejected,
-    and the apex q, which splits the whole load left and right, was the slowest variable
-    (docs/statistics.md). There the proposal is a random walk of half-width
-    scale / sqrt(cone size); elsewhere (half-width >= 1) it stays the paper's uniform q.
-    `proposal_scale` = inf gives the paper's algorithm everywhere."""
+    A grain whose q moves many loads (near the apex of the loaded triangle) has a narrow
+    conditional density prod W: uniform proposals are then almost always rejected, and the apex
+    q, which splits the whole load left and right, is the slowest variable. There the proposal is
+    a random walk whose half-width is `proposal_scale` times the conditional's width
+    1/sqrt(kappa_g) (`_conditional_curvature`); elsewhere (half-width >= 1) it stays the paper's
+    uniform q. The widths are computed once, at the hull's interior point (`Setup.hull`), so the
+    proposal is the same for every chain and every state of the packing, and stays symmetric.
+    `proposal_rule` "cone" takes instead `CONE_PROPOSAL_SCALE` / sqrt(cone size) (kept for the
+    benchmarks); `proposal_scale` = inf gives the paper's algorithm everywhere."""
 
     def __init__(self, case: Case, setup, start: np.ndarray, proposal_scale: float | None = None,
-                 stop: np.ndarray | None = None):
-        proposal_scale = PROPOSAL_SCALE if proposal_scale is None else float(proposal_scale)
+                 proposal_rule: str = "curvature", stop: np.ndarray | None = None):
         problem = metropolis_refusal(case)
         if problem:
             raise SamplerError(f"{case.describe()}: {problem}")
+        if proposal_rule not in PROPOSAL_RULES:
+            raise SamplerError(f"{case.describe()}: unknown proposal_rule {proposal_rule!r}; "
+                               f"choose one of {', '.join(PROPOSAL_RULES)}")
+        if proposal_scale is None:
+            proposal_scale = PROPOSAL_SCALE if proposal_rule == "curvature" else CONE_PROPOSAL_SCALE
+        proposal_scale = float(proposal_scale)
         pk = case.packing
         self.qmap = qmap = QMap(case.system)
         q = qmap.q_of(start)
@@ -386,19 +437,29 @@ class MetropolisEngine:
         # every refresh verifies it
         check_laterals = not (case.p2 == 0 and case.F <= SQRT3 / 2 * case.p1)
         self.state_arrays = _State(np.append(q, 0.0), np.append(W, 0.0), lateral, np.zeros(4, np.int64))
+        layer_of, column_of = pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64)
+        if proposal_rule == "curvature":
+            q_ref = qmap.q_of(setup.hull.interior)
+            W_ref, _ = qmap.loads_and_laterals(q_ref)
+            kappa = np.zeros(n)
+            kappa[movable] = _conditional_curvature(np.append(q_ref, 0.0), np.append(W_ref, 0.0), movable,
+                                                    qmap.row_start, qmap.upper_left, upper_right, layer_of,
+                                                    column_of)
+            width = np.sqrt(kappa)
+        else:
+            width = np.sqrt(_cone_sizes(pk, is_movable).astype(float))
         with np.errstate(divide="ignore"):
-            step = proposal_scale / np.sqrt(_cone_sizes(pk, is_movable).astype(float))
+            step = proposal_scale / width
         self.tables = _Tables(qmap.top_load, float(case.p1), qmap.row_start, qmap.upper_left, upper_right,
-                              pk.layer_of.astype(np.int64), pk.column_of.astype(np.int64), movable,
-                              check_laterals, float(max(case.p1, case.p2, case.F)),
-                              np.where(np.isfinite(step), step, np.inf))
+                              layer_of, column_of, movable, check_laterals, float(max(case.p1, case.p2, case.F)),
+                              np.where(step < 1.0, step, np.inf))
         self.scratch = _Scratch(np.zeros(n + 1), np.empty(n_lat), np.zeros(pk.N + 1, np.int64),
                                 np.zeros(pk.N + 1, np.int64), np.zeros(pk.N + 1))
         self.case = case
         self.stop = np.zeros(1, np.uint8) if stop is None else stop
         self.max_drift = 0.0
         self.work_per_sweep = movable.size * pk.N
-        self.extra = {"proposal_scale": float(proposal_scale),
+        self.extra = {"proposal_scale": proposal_scale, "proposal_rule": proposal_rule,
                       "random_walk_grains": int((self.tables.step[movable] < 1.0).sum())}
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
