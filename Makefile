@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures findings docs test lint pytest ci-grid bench-hopsy slurm-local
+.PHONY: install figures findings findings-extended docs test lint pytest ci-grid bench-hopsy slurm-local
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -25,6 +25,12 @@ figures: $(STAMP)
 findings: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --config preset=paper
 	cp results/analysis/findings.md docs/findings.md
+
+# docs/findings-extended.md: the same page for the extended grid (N = 60 and 80 added, the
+# quick preset), from results/extended
+findings-extended: $(STAMP)
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/extended.yaml
+	cp results/extended/analysis/findings.md docs/findings-extended.md
 
 # the tables the docs quote from benchmarks/records/, and config/README.md from the schema
 docs: $(STAMP)
