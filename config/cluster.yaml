@@ -45,11 +45,12 @@ cases:
   - {N: 80, p1: 2, p2: 0, F: 1}
   - {N: 60, p1: 1, p2: 1, F: 10}
   - {N: 80, p1: 1, p2: 1, F: 10}
-  # Beyond one machine: N = 120 and 160 in both regimes
-  - {N: 120, p1: 2, p2: 0, F: 1}
-  - {N: 160, p1: 2, p2: 0, F: 1}
-  - {N: 120, p1: 1, p2: 1, F: 10}
-  - {N: 160, p1: 1, p2: 1, F: 10}
+  # Beyond one machine: N = 120 and 160 in both regimes, 8 chains each: every chain is a job,
+  # so more chains share the effective samples a case needs and each job runs about half as long
+  - {N: 120, p1: 2, p2: 0, F: 1, chains: 8}
+  - {N: 160, p1: 2, p2: 0, F: 1, chains: 8}
+  - {N: 120, p1: 1, p2: 1, F: 10, chains: 8}
+  - {N: 160, p1: 1, p2: 1, F: 10, chains: 8}
   # Beyond the paper: P(f) against the stress anisotropy, p1/p2 = 0.75 and 2 (and 1 above)
   - {N: 20, p1: 0.75, p2: 1, F: 10}
   - {N: 20, p1: 2, p2: 1, F: 10}
