@@ -74,6 +74,15 @@ def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
     assert not path.exists() and list(tmp_path.iterdir()) == []
 
 
+def test_metropolis_under_pressure_runs_with_a_warning(tmp_path):
+    """Metropolis can sample a pressure case but does not mix there: the run goes on, and says so."""
+    path = tmp_path / "chain.nc"
+    out = run("sample", "--N", "2", "--P", "5", "--p1", "1", "--p2", "1", "--F", "3", "--sampler", "metropolis",
+              *SHORT, "--quiet", "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    assert "does not mix under top pressure" in out.stderr and path.exists()
+
+
 def test_response_is_bit_identical_for_the_same_seed(tmp_path):
     args = ["response", "--N", "3", "--P", "5", "--p1", "1", "--p2", "1", "--F", "2", "--sweeps", "640",
             "--chains", "2", "--batches", "32", "--seed", "7", "--quiet"]

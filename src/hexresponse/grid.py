@@ -13,6 +13,7 @@ it affects; `.from_params()` turns them back.
 """
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
@@ -24,7 +25,7 @@ from .cost import CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import FORMAT_VERSION, Layout
 from .planning import PrecisionTarget, Targets
-from .samplers import default_sampler, metropolis_refusal, sampling_problems
+from .samplers import default_sampler, metropolis_caution, metropolis_refusal, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
@@ -269,6 +270,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
         if sampler == "metropolis" and (problem := metropolis_refusal(case)):
             raise ConfigError(f"{label}: {problem}")
+        if sampler == "metropolis" and (caution := metropolis_caution(case)):
+            warnings.warn(f"{label}: {caution}", stacklevel=1)
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)

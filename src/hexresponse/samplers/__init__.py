@@ -6,9 +6,9 @@ billiard flow over them (`billiard`), a packing's stored setup (`setups`), and t
 """
 from .base import SamplerError, SamplerInvariantError
 from .chains import SAMPLERS, ChainResult, default_sampler, run_chain, sampling_problems
-from .metropolis import metropolis_refusal
+from .metropolis import metropolis_caution, metropolis_refusal
 from .setups import Setup, load_setup, prepare, save_setup, shares_directions
 
 __all__ = ["SAMPLERS", "ChainResult", "SamplerError", "SamplerInvariantError", "Setup", "default_sampler",
-           "load_setup", "metropolis_refusal", "prepare", "run_chain", "sampling_problems", "save_setup",
-           "shares_directions"]
+           "load_setup", "metropolis_caution", "metropolis_refusal", "prepare", "run_chain", "sampling_problems",
+           "save_setup", "shares_directions"]

@@ -382,6 +382,16 @@ def metropolis_refusal(case: Case) -> str | None:
     return None
 
 
+def metropolis_caution(case: Case) -> str | None:
+    """Why Metropolis, which can sample `case`, is a poor choice there, or None. Under top
+    pressure its single-q moves do not mix: 4 chains of 16 384 sweeps end with R-hat 1.56-2.53
+    at N = 10-40 (benchmarks/records/scaling.json). One message for the CLI and the config."""
+    if case.p2 > 0:
+        return ("the metropolis sampler does not mix under top pressure (R-hat above 1.5 in its benchmarks); "
+                "hitandrun, the default there, does")
+    return None
+
+
 def _carries_load(case: Case, hull) -> np.ndarray:
     """(n_grains,) bool: grains whose W is positive in the polytope's relative interior (some
     force it passes down can be positive). Their free q are the chain's coordinates, whatever
