@@ -2,7 +2,8 @@
 # family) and under pressure (p1 = p2 = 1, F/p = 10). Run it with
 #   snakemake -j2 --configfile config/extended.yaml
 # (cases is a list, so this file repeats the paper grid; everything else is as in config.yaml).
-# Its results go to results/extended, apart from the paper grid's. Cost per case: docs/performance.md.
+# Its results go to results/extended, apart from the paper grid's; `make findings-extended` copies
+# its findings page to docs/findings-extended.md. Wall time and cost: docs/performance.md.
 # The paper grid. Add a case by adding a line under `cases`; any sampling setting
 # may be overridden per case. Errors and targets: docs/statistics.md.
 #

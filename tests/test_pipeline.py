@@ -259,10 +259,13 @@ def test_the_cluster_grid_plans_n160_with_resources_and_a_budget_before_anything
     budget = re.search(r"grid: (\d+) packings, (\d+) chains; budget at most ([\d,.]+) CPU-hours", text)
     assert budget and text.index(budget.group(0)) < text.index("rule prepare_packing")
     jobs = re.findall(r"rule (prepare_packing|sample_chain):\n(?:.*\n)*?\s+wildcards: packing=(\S+)\n"
-                      r"\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
+                      r"\s+priority: (\S+)\n\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
     n160 = [j for j in jobs if j[1].startswith("N160_")]
     assert {j[0] for j in n160} == {"prepare_packing", "sample_chain"}
-    assert all(int(mem) > 1000 and int(minutes) >= 10 for _, _, mem, minutes in n160)
+    assert all(int(mem) > 1000 and int(minutes) >= 10 for _, _, _, mem, minutes in n160)
+    # longest first: the largest packing's setup has the highest priority of every setup
+    setups = {packing: float(priority) for rule, packing, priority, _, _ in jobs if rule == "prepare_packing"}
+    assert max(setups, key=setups.get).startswith("N160_P321_p1-1_p2-1")
 
 
 @pytest.mark.parametrize("config", [CI, PAPER], ids=["ci", "paper"])

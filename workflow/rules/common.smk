@@ -109,6 +109,18 @@ def chain_resources(sweeps):
                 runtime=lambda w: _minutes(sweeps(CHAIN_RUNS[w.packing]) * COSTS[w.packing].sweep_seconds))
 
 
+# Longest first: on a few cores the grid ends when its largest packing does, and that packing's
+# setup, pilots and chains follow one another; so each job's priority is its estimated seconds,
+# and the scheduler starts the largest packings' jobs before the small ones fill the cores.
+def setup_priority():
+    return lambda w: COSTS[w.packing].setup_seconds + (CHAIN_RUNS[w.packing].chains * CHAIN_RUNS[w.packing].burn_in
+                                                       * COSTS[w.packing].sweep_seconds)
+
+
+def chain_priority():
+    return lambda w: CHAIN_RUNS[w.packing].sweeps * COSTS[w.packing].sweep_seconds
+
+
 def merge_resources():
     return dict(mem_mb=lambda w: int(COSTS[w.case].merge_mb) + 1)
 

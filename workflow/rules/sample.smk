@@ -25,6 +25,7 @@ rule prepare_packing:
         LAYOUT.benchmark("sample", "{packing}/setup")
     resources:
         **prepare_resources(),
+    priority: setup_priority()
     script:
         "../scripts/prepare_packing.py"
 
@@ -43,6 +44,7 @@ rule sample_chain:
         LAYOUT.benchmark("sample", "{packing}/chain{chain}")
     resources:
         **chain_resources(lambda run: run.longest_chain),
+    priority: chain_priority()
     script:
         "../scripts/sample_chain.py"
 
@@ -78,6 +80,7 @@ rule extend_chain:
         LAYOUT.benchmark("sample", "{packing}/extension{chain}")
     resources:
         **chain_resources(lambda run: run.longest_chain),
+    priority: chain_priority()
     script:
         "../scripts/extend_chain.py"
 
