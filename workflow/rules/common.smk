@@ -96,29 +96,37 @@ def _minutes(seconds):
     return max(10, int(2 * seconds / 60) + 1)
 
 
+def _setup_job_seconds(packing):
+    """The estimated seconds of a packing's setup job: the setup, then every chain's pilot."""
+    return COSTS[packing].setup_seconds + (CHAIN_RUNS[packing].chains * CHAIN_RUNS[packing].burn_in
+                                           * COSTS[packing].sweep_seconds)
+
+
+def _chain_seconds(packing, sweeps):
+    return sweeps * COSTS[packing].sweep_seconds
+
+
 def prepare_resources():
     """The setup, then every chain's pilot in the same process."""
     return dict(mem_mb=lambda w: int(max(COSTS[w.packing].setup_mb, COSTS[w.packing].chain_mb)) + 1,
-                runtime=lambda w: _minutes(COSTS[w.packing].setup_seconds + CHAIN_RUNS[w.packing].chains
-                                           * CHAIN_RUNS[w.packing].burn_in * COSTS[w.packing].sweep_seconds))
+                runtime=lambda w: _minutes(_setup_job_seconds(w.packing)))
 
 
 def chain_resources(sweeps):
     """A chain of `sweeps(run)` sweeps (its setup is loaded, not rebuilt)."""
     return dict(mem_mb=lambda w: int(COSTS[w.packing].chain_mb) + 1,
-                runtime=lambda w: _minutes(sweeps(CHAIN_RUNS[w.packing]) * COSTS[w.packing].sweep_seconds))
+                runtime=lambda w: _minutes(_chain_seconds(w.packing, sweeps(CHAIN_RUNS[w.packing]))))
 
 
 # Longest first: on a few cores the grid ends when its largest packing does, and that packing's
 # setup, pilots and chains follow one another; so each job's priority is its estimated seconds,
 # and the scheduler starts the largest packings' jobs before the small ones fill the cores.
 def setup_priority():
-    return lambda w: COSTS[w.packing].setup_seconds + (CHAIN_RUNS[w.packing].chains * CHAIN_RUNS[w.packing].burn_in
-                                                       * COSTS[w.packing].sweep_seconds)
+    return lambda w: _setup_job_seconds(w.packing)
 
 
 def chain_priority():
-    return lambda w: CHAIN_RUNS[w.packing].sweeps * COSTS[w.packing].sweep_seconds
+    return lambda w: _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps)
 
 
 def merge_resources():
