@@ -258,8 +258,9 @@ def test_the_cluster_grid_plans_n160_with_resources_and_a_budget_before_anything
     assert out.returncode == 0, text[-2000:]
     budget = re.search(r"grid: (\d+) packings, (\d+) chains; budget at most ([\d,.]+) CPU-hours", text)
     assert budget and text.index(budget.group(0)) < text.index("rule prepare_packing")
-    jobs = re.findall(r"rule (prepare_packing|sample_chain):\n(?:.*\n)*?\s+wildcards: packing=(\S+)\n"
-                      r"\s+priority: (\S+)\n\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
+    # within one job's block: a chain job's wildcards also name its chain
+    jobs = re.findall(r"rule (prepare_packing|sample_chain):\n(?:(?!rule ).*\n)*?\s+wildcards: packing=([^,\s]+)"
+                      r"(?:, chain=\d+)?\n\s+priority: (\S+)\n\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
     n160 = [j for j in jobs if j[1].startswith("N160_")]
     assert {j[0] for j in n160} == {"prepare_packing", "sample_chain"}
     assert all(int(mem) > 1000 and int(minutes) >= 10 for _, _, _, mem, minutes in n160)
