@@ -257,15 +257,17 @@ def test_the_cluster_grid_plans_n160_with_resources_and_a_budget_before_anything
     text = out.stdout
     assert out.returncode == 0, text[-2000:]
     budget = re.search(r"grid: (\d+) packings, (\d+) chains; budget at most ([\d,.]+) CPU-hours", text)
-    assert budget and text.index(budget.group(0)) < text.index("rule prepare_packing")
-    # within one job's block: a chain job's wildcards also name its chain
-    jobs = re.findall(r"rule (prepare_packing|sample_chain):\n(?:(?!rule ).*\n)*?\s+wildcards: packing=([^,\s]+)"
-                      r"(?:, chain=\d+)?\n\s+priority: (\S+)\n\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
+    assert budget and text.index(budget.group(0)) < text.index("rule prepare_")
+    # within one job's block: a chain or pilot job's wildcards also name its chain
+    jobs = re.findall(r"rule (prepare_packing|prepare_setup|pilot_chain|sample_chain):\n(?:(?!rule ).*\n)*?"
+                      r"\s+wildcards: packing=([^,\s]+)(?:, chain=\d+)?\n\s+priority: (\S+)\n"
+                      r"\s+resources: .*mem_mb=(\d+).*runtime=(\d+)", text)
     n160 = [j for j in jobs if j[1].startswith("N160_")]
-    assert {j[0] for j in n160} == {"prepare_packing", "sample_chain"}
+    # the pilots of N = 160 are jobs of their own, each with its resources
+    assert {j[0] for j in n160} == {"prepare_setup", "pilot_chain", "sample_chain"}
     assert all(int(mem) > 1000 and int(minutes) >= 10 for _, _, _, mem, minutes in n160)
     # longest first: the largest packing's setup has the highest priority of every setup
-    setups = {packing: float(priority) for rule, packing, priority, _, _ in jobs if rule == "prepare_packing"}
+    setups = {packing: float(priority) for rule, packing, priority, _, _ in jobs if rule.startswith("prepare_")}
     assert max(setups, key=setups.get).startswith("N160_P321_p1-1_p2-1")
 
 
@@ -345,3 +347,45 @@ def test_each_chain_job_plans_its_packings_first_round_from_all_the_pilots(tmp_p
         ds = xr.load_dataset(tmp_path / f"chain{chain}.nc")
         assert ds.attrs["sweeps"] == plan.sweeps and ds.sizes["batch"] == plan.batches
         assert ds.attrs["required_sweeps"] == plan.required_sweeps
+
+
+def test_a_pilot_in_a_job_of_its_own_is_the_one_of_the_setups_folder_and_plans_the_same_chain(tmp_path):
+    """Where the pilots are jobs of their own (`cost.pilots_apart`), each chain's pilot file holds
+    the same bits as that chain's pilot in the setup job's folder, and the chain job that reads
+    the files writes the same chain as the one that reads the folder."""
+    import xarray as xr
+
+    from hexresponse import jobs
+    from hexresponse.case import Case
+    from hexresponse.layout import Layout
+
+    run = Run(case=Case.build(3, 1.0, 1.0, 2.0, P=5), sampler="hitandrun", chains=2, sweeps=64, burn_in=64,
+              batches=32, seed=1, target_abs_err=0.02, max_sweeps=4096, F_ref=2.0)
+    spec = run.chain_spec()
+    setup = tmp_path / "setup.npz"
+    jobs.prepare_job(spec, setup)
+    jobs.pilots_job(spec, 2, setup, tmp_path / "pilots")
+    files = [str(tmp_path / f"pilot{c}.nc") for c in (0, 1)]
+    for chain in (1, 0):  # the order the jobs end in does not matter
+        jobs.pilot_job(spec, chain, setup, files[chain])
+    for chain in (0, 1):
+        apart, together = (xr.load_dataset(p) for p in (files[chain], Layout.pilot_in(str(tmp_path / "pilots"), chain)))
+        assert np.array_equal(apart["state"].values, together["state"].values)
+        assert np.array_equal(apart["W_batch"].values, together["W_batch"].values, equal_nan=True)
+    jobs.sample_job(run, 1, setup, files, tmp_path / "from_files.nc")
+    jobs.sample_job(run, 1, setup, [str(tmp_path / "pilots")], tmp_path / "from_folder.nc")
+    from_files, from_folder = (xr.load_dataset(tmp_path / n) for n in ("from_files.nc", "from_folder.nc"))
+    assert np.array_equal(from_files["W_batch"].values, from_folder["W_batch"].values, equal_nan=True)
+    with pytest.raises(ValueError, match="1 pilot files for 2 chains"):
+        Layout.pilot_files(files[:1], 2)
+
+
+def test_long_pilots_are_jobs_of_their_own_and_short_ones_share_the_setups_job():
+    from hexresponse.case import Case
+    from hexresponse.cost import estimate, pilots_apart
+
+    def apart(N, p2, sampler):
+        return pilots_apart(estimate(Case.build(N, 2.0 - p2, p2, 1.0), sampler, 4, 1024, 1024), 1024)
+
+    assert not apart(10, 1.0, "hitandrun") and not apart(80, 0.0, "metropolis")
+    assert apart(80, 1.0, "hitandrun") and apart(160, 0.0, "metropolis")

@@ -2,7 +2,8 @@
 
 Stages, per packing: `prepare_job` (the hull and the direction set, once) -> `pilots_job`
 (burn_in sweeps from a dispersed start, per chain; in the same job as the setup, since a
-job's start-up is most of a pilot's time) -> `sample_job` (the production chain: its
+job's start-up is most of a short pilot's time), or `pilot_job` per chain where the pilots
+are long (`cost.pilots_apart`) -> `sample_job` (the production chain: its
 length from the error and ESS targets, `planning.plan_first_round`, then its pilot continued) ->
 `extension_plan_job` (the second planning round, and the production chains' summary) ->
 `extension_job` (per chain, where that round planned extra sweeps). Then, per case, `merge_job`
@@ -93,23 +94,35 @@ def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) ->
     save_setup(setup, out)
 
 
+def _pilot(spec: ChainSpec, chain: int, stored) -> xr.Dataset:
+    """Chain `chain`'s pilot: burn_in sweeps from a dispersed start (a random point far from the
+    centre, different per chain, so that R-hat sees a mode the burn-in did not forget); it
+    burns the chain in and, with the other pilots, plans its length. It depends on its own
+    index only, so it is the same whichever job runs it."""
+    rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, SeedStage.START))
+    return sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
+                        setup=stored, start=dispersed_point(stored.hull, rng))
+
+
 def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:
-    """The pilots of every chain, into the folder `out`: burn_in sweeps each from a dispersed
-    start (a random point far from the centre, different per chain, so that R-hat sees a mode
-    the burn-in did not forget); they burn the chains in and plan their length."""
+    """The pilots of every chain (`_pilot`), into the folder `out`."""
     stored = load_setup(spec.case, setup)
     with atomic_directory(out) as folder:
         for chain in range(chains):
-            rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, SeedStage.START))
-            ds = sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
-                              setup=stored, start=dispersed_point(stored.hull, rng))
-            write_atomic(ds, Layout.pilot_in(str(folder), chain))
+            write_atomic(_pilot(spec, chain, stored), Layout.pilot_in(str(folder), chain))
 
 
-def sample_job(run: Run, chain: int, setup: str, pilots: str, out: str) -> None:
-    """The production chain: plans its packing's first round from the pilots in the folder
-    `pilots`, then continues its own pilot's last state for the planned sweeps."""
-    pilot_sets = [read_dataset(Layout.pilot_in(pilots, c)) for c in range(run.chains)]
+def pilot_job(spec: ChainSpec, chain: int, setup: str, out: str) -> None:
+    """One chain's pilot (`_pilot`), into the file `out`: a job of its own for a packing whose
+    pilots are long, so that they run side by side (on a cluster, as separate jobs)."""
+    write_atomic(_pilot(spec, chain, load_setup(spec.case, setup)), out)
+
+
+def sample_job(run: Run, chain: int, setup: str, pilots: list[str], out: str) -> None:
+    """The production chain: plans its packing's first round from the pilots (`pilots`: the
+    folder of `pilots_job`, or every chain's file of `pilot_job`, `Layout.pilot_files`), then
+    continues its own pilot's last state for the planned sweeps."""
+    pilot_sets = [read_dataset(path) for path in Layout.pilot_files(pilots, run.chains)]
     plan = plan_first_round(run.case, pilot_sets, run.targets())
     log.info("%s: %s", run.case.describe(), plan.describe())
     spec = run.chain_spec()

@@ -12,6 +12,7 @@ grains have unit diameter), written "force"; reduced quantities are dimensionles
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 # The version of every file the package writes (chain, pilot, summary, response and state
 # datasets, setups). A file of another version is refused with one message (`io.OtherVersion`),
@@ -65,13 +66,28 @@ class Layout:
         return self._path("chains", packing, "setup.npz")
 
     def pilots(self, packing: str = "{packing}") -> str:
-        """The folder of a packing's pilots (one job writes them all)."""
+        """The folder of a packing's pilots, where the setup's job writes them all."""
         return self._path("chains", packing, "pilots")
+
+    def pilot(self, packing: str = "{packing}", chain="{chain}") -> str:
+        """Chain `chain`'s pilot, where it is a job of its own (`cost.pilots_apart`)."""
+        return self._path("chains", packing, f"pilot{chain}.nc")
 
     @staticmethod
     def pilot_in(pilots: str, chain) -> str:
         """Chain `chain`'s pilot in the folder `pilots`."""
         return f"{pilots}/pilot{chain}.nc"
+
+    @staticmethod
+    def pilot_files(pilots, chains: int) -> list[str]:
+        """Every chain's pilot file, from a job's pilot inputs: one folder (`pilots`) or the
+        `chains` files of the pilots' own jobs (`pilot`)."""
+        pilots = [str(p) for p in ([pilots] if isinstance(pilots, (str, Path)) else pilots)]
+        if len(pilots) == 1 and Path(pilots[0]).is_dir():
+            return [Layout.pilot_in(pilots[0], c) for c in range(chains)]
+        if len(pilots) != chains:
+            raise ValueError(f"{len(pilots)} pilot files for {chains} chains: {pilots}")
+        return pilots
 
     def chain(self, packing: str = "{packing}", chain="{chain}") -> str:
         return self._path("chains", packing, f"chain{chain}.nc")

@@ -1,9 +1,11 @@
 # The grid, the result layout and the helpers every rule file uses.
 # A bad config stops here, before any job, with one message naming the case.
 import json
+import re
 import sys
 from pathlib import Path
 
+from hexresponse.cost import pilots_apart
 from hexresponse.figure_registry import FORMATS, figure_groups, wanted, width_check_cases
 from hexresponse.grid import ConfigError, all_chain_runs, runs_from_config
 from hexresponse.layout import Layout
@@ -92,14 +94,33 @@ print(f"grid: {len(CHAIN_RUNS)} packings, {sum(r.chains for r in CHAIN_RUNS.valu
       f"{max(c.peak_mb for c in COSTS.values()):,.0f} MB (hexresponse.cost)", file=sys.stderr)
 
 
+# Packings whose pilots are jobs of their own (`cost.pilots_apart`); the others run theirs in the
+# setup's job. Each rule takes its packings by a wildcard constraint, so one rule makes a setup.
+PILOTS_APART = {name for name, run in CHAIN_RUNS.items() if pilots_apart(COSTS[name], run.burn_in)}
+
+
+def packings_matching(apart):
+    """A wildcard constraint: the packings whose pilots are (apart=True) or are not jobs of their own."""
+    names = [re.escape(name) for name in CHAIN_RUNS if (name in PILOTS_APART) == apart]
+    return "|".join(names) if names else "(?!)"
+
+
+def pilot_inputs(packing):
+    """A production chain's pilot inputs: the setup job's folder, or every chain's own pilot file."""
+    if packing not in PILOTS_APART:
+        return [LAYOUT.pilots(packing)]
+    return [LAYOUT.pilot(packing, chain) for chain in range(CHAIN_RUNS[packing].chains)]
+
+
 def _minutes(seconds):
     return max(10, int(2 * seconds / 60) + 1)
 
 
 def _setup_job_seconds(packing):
-    """The estimated seconds of a packing's setup job: the setup, then every chain's pilot."""
-    return COSTS[packing].setup_seconds + (CHAIN_RUNS[packing].chains * CHAIN_RUNS[packing].burn_in
-                                           * COSTS[packing].sweep_seconds)
+    """The estimated seconds of a packing's setup job: the setup, then every chain's pilot
+    unless they are jobs of their own."""
+    pilots = 0 if packing in PILOTS_APART else CHAIN_RUNS[packing].chains
+    return COSTS[packing].setup_seconds + pilots * _chain_seconds(packing, CHAIN_RUNS[packing].burn_in)
 
 
 def _chain_seconds(packing, sweeps):
@@ -107,7 +128,7 @@ def _chain_seconds(packing, sweeps):
 
 
 def prepare_resources():
-    """The setup, then every chain's pilot in the same process."""
+    """The setup, and every chain's pilot in the same process unless they are jobs of their own."""
     return dict(mem_mb=lambda w: int(max(COSTS[w.packing].setup_mb, COSTS[w.packing].chain_mb)) + 1,
                 runtime=lambda w: _minutes(_setup_job_seconds(w.packing)))
 
@@ -119,10 +140,21 @@ def chain_resources(sweeps):
 
 
 # Longest first: on a few cores the grid ends when its largest packing does, and that packing's
-# setup, pilots and chains follow one another; so each job's priority is its estimated seconds,
-# and the scheduler starts the largest packings' jobs before the small ones fill the cores.
+# setup, pilots and chains follow one another; so each job's priority is the estimated seconds
+# from its start to the end of its packing's first round (its own, then the pilot's and the
+# chain's that wait for it), and the scheduler starts the largest packings' jobs before the
+# small ones fill the cores.
+def _pilot_seconds(packing):
+    return _chain_seconds(packing, CHAIN_RUNS[packing].burn_in) if packing in PILOTS_APART else 0.0
+
+
 def setup_priority():
-    return lambda w: _setup_job_seconds(w.packing)
+    return lambda w: (_setup_job_seconds(w.packing) + _pilot_seconds(w.packing)
+                      + _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps))
+
+
+def pilot_priority():
+    return lambda w: _pilot_seconds(w.packing) + _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps)
 
 
 def chain_priority():

@@ -1,13 +1,14 @@
-# One job per (packing, chain) and stage, but one for the setup and pilots of a packing;
-# unloaded baselines (F = 0) are packings of their own, shared by every F of the same
-# (N, P, p1, p2, wall).
+# One job per (packing, chain) and stage, but one for the setup and pilots of a packing whose
+# pilots are short; unloaded baselines (F = 0) are packings of their own, shared by every F of
+# the same (N, P, p1, p2, wall).
 # setup (hull, directions; a loaded packing under pressure takes its baseline's direction
-# set) and pilots (burn_in sweeps per chain from dispersed starts; in the setup's job, since a
-# job's start-up, about 1.5 s, was most of a pilot job's time) -> chain (its length: fixed, or
-# from the error and ESS targets and the pilots; each chain's job plans it, a fraction of a
-# second, rather than a job of its own) -> extension plan (a second round where the chains
-# missed a target; a checkpoint) -> extension, only where it planned extra sweeps
-# (`extension_files`), so a packing that converged in the first round runs no further job.
+# set) and pilots (burn_in sweeps per chain from dispersed starts; in the setup's job where
+# together they are short, since a job's start-up, about 1.5 s, was most of a short pilot's
+# time; else a job per chain, `cost.pilots_apart`) -> chain (its length: fixed, or from the
+# error and ESS targets and the pilots; each chain's job plans it, a fraction of a second,
+# rather than a job of its own) -> extension plan (a second round where the chains missed a
+# target; a checkpoint) -> extension, only where it planned extra sweeps (`extension_files`),
+# so a packing that converged in the first round runs no further job.
 
 
 rule prepare_packing:
@@ -16,6 +17,8 @@ rule prepare_packing:
     output:
         setup=LAYOUT.setup(),
         pilots=directory(LAYOUT.pilots()),
+    wildcard_constraints:
+        packing=packings_matching(apart=False),
     params:
         run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
         chains=lambda w: CHAIN_RUNS[w.packing].chains,
@@ -30,10 +33,50 @@ rule prepare_packing:
         "../scripts/prepare_packing.py"
 
 
+rule prepare_setup:
+    input:
+        baseline=lambda w: shared_setup(w.packing),
+    output:
+        setup=LAYOUT.setup(),
+    wildcard_constraints:
+        packing=packings_matching(apart=True),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
+    log:
+        LAYOUT.log("sample", "{packing}/setup"),
+    benchmark:
+        LAYOUT.benchmark("sample", "{packing}/setup")
+    resources:
+        **prepare_resources(),
+    priority: setup_priority()
+    script:
+        "../scripts/prepare_setup.py"
+
+
+rule pilot_chain:
+    input:
+        setup=rules.prepare_setup.output.setup,
+    output:
+        LAYOUT.pilot(),
+    wildcard_constraints:
+        packing=packings_matching(apart=True),
+    params:
+        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
+    log:
+        LAYOUT.log("sample", "{packing}/pilot{chain}"),
+    benchmark:
+        LAYOUT.benchmark("sample", "{packing}/pilot{chain}")
+    resources:
+        **chain_resources(lambda run: run.burn_in),
+    priority: pilot_priority()
+    script:
+        "../scripts/pilot_chain.py"
+
+
 rule sample_chain:
     input:
-        setup=rules.prepare_packing.output.setup,
-        pilots=rules.prepare_packing.output.pilots,
+        setup=LAYOUT.setup(),
+        pilots=lambda w: pilot_inputs(w.packing),
     output:
         LAYOUT.chain(),
     params:
@@ -67,7 +110,7 @@ checkpoint plan_extension:
 
 rule extend_chain:
     input:
-        setup=rules.prepare_packing.output.setup,
+        setup=LAYOUT.setup(),
         chain=rules.sample_chain.output[0],
         plan=rules.plan_extension.output.plan,
     output:
