@@ -1,14 +1,20 @@
 #!/usr/bin/env bash
-# Run the reduced CI grid through a real one-node SLURM cluster on this machine, then stop it.
+# Run a grid, or a slice of one, through a real one-node SLURM cluster on this machine, then stop it.
 #   make slurm-local        (root; installs Debian's slurmctld, slurmd and munge if missing)
-# The cluster lives in a temporary folder: its config, state, spool and logs. Results go to
-# results/slurm-local and are checked by the same checker as CI. Opt-in, never part of make test.
+#   bash profiles/slurm-local/run.sh [CONFIG [TARGET...]]
+# Without arguments: the reduced CI grid, checked by the same checker as CI. With a config and
+# targets (paths under that config's results, e.g. chains/<packing>/pilot0.nc): those jobs and
+# what they need, as the cluster would run them. The cluster lives in a temporary folder: its
+# config, state, spool and logs. Results go to results/slurm-local/<config name>. Opt-in,
+# never part of make test.
 set -euo pipefail
 cd "$(dirname "$0")/../.."
 ROOT=$(pwd)
 VENV=${VENV:-$ROOT/.venv}
 WORK=$(mktemp -d /tmp/hexresponse-slurm.XXXXXX)
-RESULTS=results/slurm-local
+CONFIG=${1:-config/ci.yaml}
+shift $(( $# > 0 ? 1 : 0 ))
+RESULTS=results/slurm-local/$(basename "$CONFIG" .yaml)
 
 if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
     DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends slurmctld slurmd slurm-client munge
@@ -76,14 +82,18 @@ for _ in $(seq 60); do
 done
 sinfo
 
-# the CI config, with its results apart from CI's own
-"$VENV/bin/python" - "$WORK/config.yaml" "$RESULTS" <<'PY'
+# the config, with its results apart from its own grid's
+"$VENV/bin/python" - "$CONFIG" "$WORK/config.yaml" "$RESULTS" <<'PY'
 import sys, yaml
-config = yaml.safe_load(open("config/ci.yaml"))
-config["results_dir"] = sys.argv[2]
-yaml.safe_dump(config, open(sys.argv[1], "w"))
+config = yaml.safe_load(open(sys.argv[1]))
+config["results_dir"] = sys.argv[3]
+yaml.safe_dump(config, open(sys.argv[2], "w"))
 PY
+targets=()
+for target in "$@"; do targets+=("$RESULTS/$target"); done
 start=$(date +%s)
-"$VENV/bin/snakemake" --profile profiles/slurm-local --configfile "$WORK/config.yaml" --quiet rules
-echo "slurm-local: the reduced grid took $(( $(date +%s) - start )) s through SLURM"
-"$VENV/bin/python" -m hexresponse check-outputs --config "$WORK/config.yaml"
+"$VENV/bin/snakemake" --profile profiles/slurm-local --configfile "$WORK/config.yaml" --quiet rules "${targets[@]}"
+echo "slurm-local: $CONFIG ${*:-(the whole grid)} took $(( $(date +%s) - start )) s through SLURM"
+if [ $# -eq 0 ]; then
+    "$VENV/bin/python" -m hexresponse check-outputs --config "$WORK/config.yaml"
+fi

@@ -1,0 +1,78 @@
+"""A slice of a cluster grid, run through the one-node SLURM cluster: each job's measured time
+and memory against the cost model's estimate.
+
+Run by hand, as root:  .venv/bin/python benchmarks/bench_slurm_slice.py [--config config/cluster.yaml]
+                          [TARGET ...]
+TARGETs are paths under the config's results (default: the first pilot of each N = 160 packing
+of config/cluster.yaml, so the N = 160 setups and one pilot per regime). Runs
+`profiles/slurm-local/run.sh CONFIG TARGET...` (which starts the cluster, submits every job
+through snakemake's SLURM executor and stops the cluster), then reads snakemake's benchmark
+file of every sampling job it ran and writes the record `slurm_slice`: per job, the CPU
+seconds and peak memory measured, and `hexresponse.cost`'s estimate of both (the SLURM
+profile asks for twice the estimated time and the estimated memory, `workflow/rules/common.smk`).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import yaml
+from _record import ROOT, write_record
+
+DEFAULT_TARGETS = ["chains/N160_P321_p1-1_p2-1_F10_rigid/pilot0.nc", "chains/N160_P321_p1-2_p2-0_F1_rigid/pilot0.nc"]
+COLUMNS = ["packing", "job", "CPU s", "CPU s (estimate)", "peak MB", "MB (estimate)", "wall s"]
+
+
+def _estimates(config: dict) -> dict:
+    """Every packing's run (`grid.all_chain_runs`) and its cost estimate."""
+    from hexresponse.grid import all_chain_runs, runs_from_config
+    runs = all_chain_runs(runs_from_config(config, feasibility=False))
+    return {name: (run, run.cost()) for name, run in runs.items()}
+
+
+def _job_rows(results: Path, estimates: dict) -> list[list]:
+    rows = []
+    for tsv in sorted((results / "benchmarks" / "sample").glob("*/*.tsv")):
+        packing, job = tsv.parent.name, tsv.stem
+        with tsv.open() as fh:
+            measured = next(csv.DictReader(fh, delimiter="\t"))
+        run, cost = estimates[packing]
+        if job == "setup":
+            seconds, mb = cost.setup_seconds, cost.setup_mb
+        else:  # a pilot or a chain of burn_in sweeps (the slice runs no production chain)
+            seconds, mb = run.burn_in * cost.sweep_seconds, cost.chain_mb
+        rows.append([packing, job, round(float(measured["cpu_time"]), 1), round(seconds, 1),
+                     round(float(measured["max_rss"])), round(mb), round(float(measured["s"]), 1)])
+    return rows
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", default="config/cluster.yaml")
+    parser.add_argument("targets", nargs="*", default=DEFAULT_TARGETS)
+    args = parser.parse_args()
+    config = yaml.safe_load((ROOT / args.config).read_text())
+    results = ROOT / "results" / "slurm-local" / Path(args.config).stem
+    wall0 = time.perf_counter()
+    run = subprocess.run(["bash", "profiles/slurm-local/run.sh", args.config, *args.targets], cwd=ROOT)
+    wall = time.perf_counter() - wall0
+    if run.returncode != 0:
+        print(f"bench_slurm_slice: the SLURM run failed (status {run.returncode}) after {wall / 60:.1f} min",
+              file=sys.stderr)
+        return 1
+    rows = _job_rows(results, _estimates(config))
+    for row in rows:
+        print(row)
+    write_record("slurm_slice", COLUMNS, rows,
+                 f"Jobs of {args.config} run through the one-node SLURM cluster (profiles/slurm-local), "
+                 f"{wall / 60:.1f} min in all for the targets {', '.join(args.targets)}: CPU seconds and peak "
+                 "memory per job, measured (snakemake's benchmark files) and as hexresponse.cost estimates them.")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
