@@ -92,7 +92,7 @@ PY
 targets=()
 for target in "$@"; do targets+=("$RESULTS/$target"); done
 start=$(date +%s)
-"$VENV/bin/snakemake" --profile profiles/slurm-local --configfile "$WORK/config.yaml" --quiet rules "${targets[@]}"
+"$VENV/bin/snakemake" "${targets[@]}" --profile profiles/slurm-local --configfile "$WORK/config.yaml" --quiet rules
 echo "slurm-local: $CONFIG ${*:-(the whole grid)} took $(( $(date +%s) - start )) s through SLURM"
 if [ $# -eq 0 ]; then
     "$VENV/bin/python" -m hexresponse check-outputs --config "$WORK/config.yaml"
