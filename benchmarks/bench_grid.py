@@ -2,6 +2,7 @@
 
 Run by hand:  .venv/bin/python benchmarks/bench_grid.py config/extended.yaml [--name grid_extended]
                 [--preset quick] [--cores 2]
+              .venv/bin/python benchmarks/bench_grid.py config/config.yaml --against REV
 
 Runs `snakemake -j<cores> --configfile <config>` into the config's results_dir, which must not
 exist yet (from nothing: every setup, pilot, chain, merge, analysis and figure), and times it.
@@ -10,15 +11,21 @@ Then reads that run's convergence.csv and writes a record (default name: grid_<c
   sum of snakemake's benchmark files), the worst R-hat, bulk ESS and G error over the grid;
 - one row per case: converged, R-hat max, bulk ESS min, the largest G error, sweeps per chain
   and CPU seconds, as convergence.csv gives them.
+With --against REV, the same grid runs twice, one run after the other: from fresh checkouts
+of REV and of HEAD (git worktrees under a temporary folder, each with its own numba cache, on
+this checkout's environment with the worktree's src first on PYTHONPATH), and the summary has
+a row for each (record default name: grid_<config stem>_against).
 `make docs` renders it into docs/performance.md.
 """
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -49,42 +56,94 @@ def _case_rows(convergence: Path) -> list[list]:
             for r in rows]
 
 
+SUMMARY_COLUMNS = ["code", "config", "preset", "cases", "converged", "wall min", "CPU h (jobs)", "R-hat max",
+                   "bulk ESS min", "G error max"]
+
+
+def _run_grid(checkout: Path, config_path: Path, results: Path, cores: int, preset: str | None,
+              env: dict | None = None) -> float | None:
+    """The grid from nothing at `checkout` into `results`: its wall seconds (None if it failed)."""
+    command = [str(Path(sys.executable).with_name("snakemake")), f"-j{cores}", "--workflow-profile",
+               "profiles/default", "--configfile", str(config_path), "--config", f"results_dir={results}"]
+    if preset:
+        command.append(f"preset={preset}")
+    print(" ".join(command), flush=True)
+    wall0 = time.perf_counter()
+    run = subprocess.run(command, cwd=checkout, env=env)
+    wall = time.perf_counter() - wall0
+    if run.returncode != 0 or not (results / "convergence.csv").exists():
+        print(f"bench_grid: snakemake failed (status {run.returncode}) after {wall / 60:.1f} min", file=sys.stderr)
+        return None
+    return wall
+
+
+def _summary(code: str, config_path: Path, preset: str, results: Path, wall: float) -> tuple[list, list[list]]:
+    cases = _case_rows(results / "convergence.csv")
+    converged = sum(1 for r in cases if r[1])
+    return [code, config_path.name, preset, len(cases), converged, round(wall / 60, 1),
+            round(_cpu_seconds(results) / 3600, 2), max(r[2] for r in cases), min(r[3] for r in cases),
+            max(r[4] for r in cases)], cases
+
+
+def _revision(rev: str) -> str:
+    return subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", rev], capture_output=True, text=True,
+                          check=True).stdout.strip()
+
+
+def _against(config_path: Path, args) -> int:
+    """The grid at REV, then at HEAD, each from a fresh worktree."""
+    preset = args.preset or yaml.safe_load(config_path.read_text()).get("preset", "quick")
+    summary, per_case = [], []
+    with tempfile.TemporaryDirectory(prefix="bench_grid.") as tmp:
+        for rev in (args.against, "HEAD"):
+            code = _revision(rev)
+            checkout = Path(tmp) / code
+            subprocess.run(["git", "-C", str(ROOT), "worktree", "add", "--detach", str(checkout), code], check=True)
+            try:
+                env = {**os.environ, "PYTHONPATH": str(checkout / "src")}
+                results = checkout / "results" / "bench_grid"
+                wall = _run_grid(checkout, config_path, results, args.cores, args.preset, env)  # its own config
+                if wall is None:
+                    return 1
+                row, cases = _summary(code, config_path, preset, results, wall)
+                summary.append(row)
+                per_case += [[code, *r] for r in cases]
+                print(row, flush=True)
+            finally:
+                subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(checkout)])
+    write_record(args.name or f"grid_{config_path.stem}_against", SUMMARY_COLUMNS, summary,
+                 f"The grid from nothing with snakemake -j{args.cores}, at {summary[0][0]} and then at "
+                 f"{summary[1][0]}, one run after the other from fresh checkouts: wall time, the jobs' CPU "
+                 "time, and the worst case of every target.",
+                 tables=[{"title": "Per case (convergence.csv)", "columns": ["code", *CASE_COLUMNS],
+                          "rows": per_case}])
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("config")
     parser.add_argument("--name")
     parser.add_argument("--preset")
     parser.add_argument("--cores", type=int, default=2)
+    parser.add_argument("--against", help="also run the grid at this earlier commit, first")
     args = parser.parse_args()
     config_path = Path(args.config)
+    if args.against:
+        return _against(config_path, args)
     config = yaml.safe_load(config_path.read_text())
     results = ROOT / config.get("results_dir", "results")
     if results.exists():
         print(f"bench_grid: {results} exists; a run from nothing needs it absent (move it away first)",
               file=sys.stderr)
         return 2
-    command = [str(Path(sys.executable).with_name("snakemake")), f"-j{args.cores}", "--workflow-profile",
-               "profiles/default", "--configfile", str(config_path)]
-    if args.preset:
-        command += ["--config", f"preset={args.preset}"]
-    print(" ".join(command), flush=True)
-    wall0 = time.perf_counter()
-    run = subprocess.run(command, cwd=ROOT)
-    wall = time.perf_counter() - wall0
-    convergence = results / "convergence.csv"
-    if run.returncode != 0 or not convergence.exists():
-        print(f"bench_grid: snakemake failed (status {run.returncode}) after {wall / 60:.1f} min", file=sys.stderr)
+    wall = _run_grid(ROOT, config_path, results, args.cores, args.preset)
+    if wall is None:
         return 1
-    cases = _case_rows(convergence)
-    converged = sum(1 for r in cases if r[1])
-    summary = [[config_path.name, args.preset or config.get("preset", "quick"), len(cases), converged,
-                round(wall / 60, 1), round(_cpu_seconds(results) / 3600, 2),
-                max(r[2] for r in cases), min(r[3] for r in cases), max(r[4] for r in cases)]]
-    print(summary[0])
-    shutil.copy(convergence, results / "convergence_at_benchmark.csv")
-    write_record(args.name or f"grid_{config_path.stem}",
-                 ["config", "preset", "cases", "converged", "wall min", "CPU h (jobs)", "R-hat max",
-                  "bulk ESS min", "G error max"], summary,
+    row, cases = _summary(_revision("HEAD"), config_path, args.preset or config.get("preset", "quick"), results, wall)
+    print(row)
+    shutil.copy(results / "convergence.csv", results / "convergence_at_benchmark.csv")
+    write_record(args.name or f"grid_{config_path.stem}", SUMMARY_COLUMNS, [row],
                  f"The grid from nothing with snakemake -j{args.cores}: wall time, the jobs' CPU time, and "
                  "the worst case of every target.",
                  tables=[{"title": "Per case (convergence.csv)", "columns": CASE_COLUMNS, "rows": cases}])
