@@ -56,6 +56,16 @@ properties:
     properties:
       memory_mb: {type: [number, "null"], exclusiveMinimum: 0, description: "peak memory of any one job (default: 90% of this machine's)"}
       cpu_hours: {type: [number, "null"], exclusiveMinimum: 0, description: "CPU hours per packing, chains and setup together (default: no limit)"}
+  scheduling:
+    type: object
+    description: "how the jobs are cut; the results are the same, bit for bit"
+    additionalProperties: false
+    properties:
+      pilots_apart_seconds:
+        type: number
+        minimum: 0
+        default: 120
+        description: "a packing's pilots are each a job of their own where together they are estimated above this many CPU seconds (hexresponse.cost); below, they run in its setup's job, which saves each a job's start-up"
   sampling:
     description: every case's sampling settings, over the defaults
     $ref: "#/$defs/settings"

@@ -114,16 +114,18 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
                         sweep_seconds * longest_chain, chains)
 
 
-# A packing's pilots run in its setup's job when together they take less than this (estimated):
-# a job's start-up (~1.5 s) is then much of a pilot's time. Longer ones run as jobs of their
-# own, side by side: on two cores the loaded packing's setup then waits for its baseline's
-# setup only, and on a cluster a pilot of N = 160 is one job, not a quarter of one.
+# A packing's pilots run in its setup's job when together they take less than this (estimated;
+# config key scheduling.pilots_apart_seconds): a job's start-up (~1.5 s) is then much of a
+# pilot's time. Longer ones run as jobs of their own, side by side: on two cores the loaded
+# packing's setup then waits for its baseline's setup only, and on a cluster a pilot of
+# N = 160 is one job, not an eighth of one.
 PILOTS_APART_SECONDS = 120.0
 
 
-def pilots_apart(cost: CostEstimate, burn_in: int) -> bool:
-    """Whether the packing of `cost` runs each chain's pilot of `burn_in` sweeps as a job of its own."""
-    return cost.chains * burn_in * cost.sweep_seconds > PILOTS_APART_SECONDS
+def pilots_apart(cost: CostEstimate, burn_in: int, limit: float = PILOTS_APART_SECONDS) -> bool:
+    """Whether the packing of `cost` runs each chain's pilot of `burn_in` sweeps as a job of its
+    own: where together they are estimated above `limit` CPU seconds."""
+    return cost.chains * burn_in * cost.sweep_seconds > limit
 
 
 def _power_law(law: tuple[float, float, float], N: int) -> float:

@@ -5,7 +5,7 @@ import re
 import sys
 from pathlib import Path
 
-from hexresponse.cost import pilots_apart
+from hexresponse.cost import PILOTS_APART_SECONDS, pilots_apart
 from hexresponse.figure_registry import FORMATS, figure_groups, wanted, width_check_cases
 from hexresponse.grid import ConfigError, all_chain_runs, runs_from_config
 from hexresponse.layout import Layout
@@ -96,7 +96,9 @@ print(f"grid: {len(CHAIN_RUNS)} packings, {sum(r.chains for r in CHAIN_RUNS.valu
 
 # Packings whose pilots are jobs of their own (`cost.pilots_apart`); the others run theirs in the
 # setup's job. Each rule takes its packings by a wildcard constraint, so one rule makes a setup.
-PILOTS_APART = {name for name, run in CHAIN_RUNS.items() if pilots_apart(COSTS[name], run.burn_in)}
+PILOTS_APART_LIMIT = config.get("scheduling", {}).get("pilots_apart_seconds", PILOTS_APART_SECONDS)
+PILOTS_APART = {name for name, run in CHAIN_RUNS.items()
+                if pilots_apart(COSTS[name], run.burn_in, PILOTS_APART_LIMIT)}
 
 
 def packings_matching(apart):

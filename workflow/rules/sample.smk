@@ -33,24 +33,12 @@ rule prepare_packing:
         "../scripts/prepare_packing.py"
 
 
-rule prepare_setup:
-    input:
-        baseline=lambda w: shared_setup(w.packing),
+# The same job where each pilot is a job of its own: the setup only.
+use rule prepare_packing as prepare_setup with:
     output:
         setup=LAYOUT.setup(),
     wildcard_constraints:
         packing=packings_matching(apart=True),
-    params:
-        run=lambda w: CHAIN_RUNS[w.packing].chain_spec().params(),
-    log:
-        LAYOUT.log("sample", "{packing}/setup"),
-    benchmark:
-        LAYOUT.benchmark("sample", "{packing}/setup")
-    resources:
-        **prepare_resources(),
-    priority: setup_priority()
-    script:
-        "../scripts/prepare_setup.py"
 
 
 rule pilot_chain:
