@@ -2,7 +2,7 @@
 and memory against the cost model's estimate.
 
 Run by hand, as root:  .venv/bin/python benchmarks/bench_slurm_slice.py [--config config/cluster.yaml]
-                          [TARGET ...]
+                          [--no-run] [TARGET ...]
 TARGETs are paths under the config's results (default: the first pilot of each N = 160 packing
 of config/cluster.yaml, so the N = 160 setups and one pilot per regime). Runs
 `profiles/slurm-local/run.sh CONFIG TARGET...` (which starts the cluster, submits every job
@@ -10,11 +10,14 @@ through snakemake's SLURM executor and stops the cluster), then reads snakemake'
 file of every sampling job it ran and writes the record `slurm_slice`: per job, the CPU
 seconds and peak memory measured, and `hexresponse.cost`'s estimate of both (the SLURM
 profile asks for twice the estimated time and the estimated memory, `workflow/rules/common.smk`).
+With --no-run it submits nothing and sets the jobs of the last slice (their benchmark files,
+whose date the caption gives) beside today's cost model.
 """
 from __future__ import annotations
 
 import argparse
 import csv
+import datetime
 import subprocess
 import sys
 import time
@@ -53,24 +56,31 @@ def _job_rows(results: Path, estimates: dict) -> list[list]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--config", default="config/cluster.yaml")
+    parser.add_argument("--no-run", action="store_true", help="re-estimate the last slice's jobs, submit nothing")
     parser.add_argument("targets", nargs="*", default=DEFAULT_TARGETS)
     args = parser.parse_args()
     config = yaml.safe_load((ROOT / args.config).read_text())
     results = ROOT / "results" / "slurm-local" / Path(args.config).stem
-    wall0 = time.perf_counter()
-    run = subprocess.run(["bash", "profiles/slurm-local/run.sh", args.config, *args.targets], cwd=ROOT)
-    wall = time.perf_counter() - wall0
-    if run.returncode != 0:
-        print(f"bench_slurm_slice: the SLURM run failed (status {run.returncode}) after {wall / 60:.1f} min",
-              file=sys.stderr)
-        return 1
+    if args.no_run:
+        newest = max(p.stat().st_mtime for p in (results / "benchmarks").rglob("*.tsv"))
+        when = datetime.datetime.fromtimestamp(newest, datetime.UTC).isoformat(timespec="minutes")
+        how = f"measured by a run that ended {when}, set beside today's estimates"
+    else:
+        wall0 = time.perf_counter()
+        run = subprocess.run(["bash", "profiles/slurm-local/run.sh", args.config, *args.targets], cwd=ROOT)
+        wall = time.perf_counter() - wall0
+        if run.returncode != 0:
+            print(f"bench_slurm_slice: the SLURM run failed (status {run.returncode}) after {wall / 60:.1f} min",
+                  file=sys.stderr)
+            return 1
+        how = f"{wall / 60:.1f} min in all for the targets {', '.join(args.targets)}"
     rows = _job_rows(results, _estimates(config))
     for row in rows:
         print(row)
     write_record("slurm_slice", COLUMNS, rows,
-                 f"Jobs of {args.config} run through the one-node SLURM cluster (profiles/slurm-local), "
-                 f"{wall / 60:.1f} min in all for the targets {', '.join(args.targets)}: CPU seconds and peak "
-                 "memory per job, measured (snakemake's benchmark files) and as hexresponse.cost estimates them.")
+                 f"Jobs of {args.config} run through the one-node SLURM cluster (profiles/slurm-local), {how}: "
+                 "CPU seconds and peak memory per job, measured (snakemake's benchmark files) and as "
+                 "hexresponse.cost estimates them.")
     return 0
 
 

@@ -25,6 +25,12 @@ from .case import Case
 BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
 BYTES_PER_ENTRY = 8.0
 SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made while stacking
+# A hit-and-run chain holds its directions once more (the kernel's CSR, value and index) and,
+# without friction, builds the billiard's frame from them: rows scaled, then by rows and by
+# columns, with scipy's copies alive at the peak. Measured at N = 160 under pressure: 2977 MB
+# for a pilot, against 1362 estimated for its system and directions (benchmarks/records/slurm_slice.json).
+KERNEL_BYTES_PER_ENTRY = 16.0
+FRAME_BYTES_PER_ENTRY = 60.0
 # The coefficients below are budgets: fitted to the measurements of benchmarks/bench_scale.py
 # (benchmarks/records/scale.json, which sets each estimate beside what it measures) and rounded up.
 # CPU seconds per sweep, a + b N^c: metropolis updates ~N^2/4 q's, each over its cone; hit-and-run's
@@ -103,6 +109,9 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
         setup_mb = BASE_MB + system_mb
     batch_mb = batches * n * BYTES_PER_ENTRY * mb
     chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
+    if sampler == "hitandrun":
+        per_entry = KERNEL_BYTES_PER_ENTRY + (0.0 if case.mu else FRAME_BYTES_PER_ENTRY)
+        chain_mb += friction[0] * v_entries * per_entry * mb
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
