@@ -33,8 +33,8 @@ def _workdir(tmp: Path, name: str, **settings) -> tuple[Path, Layout]:
     return work, Layout(config["results_dir"])
 
 
-def _snakemake(work: Path, layout: Layout) -> list[str]:
-    return [sys.executable, "-m", "snakemake", layout.response(CASE.name), "-j2",
+def _snakemake(work: Path, layout: Layout, cores: int = 2) -> list[str]:
+    return [sys.executable, "-m", "snakemake", layout.response(CASE.name), f"-j{cores}",
             "--snakefile", str(ROOT / "Snakefile"), "--directory", str(work),
             "--workflow-profile", str(ROOT / "profiles" / "default"),
             "--configfile", str(work / "run.yaml"), "--quiet", "rules"]
@@ -75,7 +75,9 @@ def reference(tmp_path_factory):
 
 def test_an_interrupted_run_resumes_without_losing_finished_chains(tmp_path, reference):
     work, layout = _workdir(tmp_path, "interrupted")
-    proc = subprocess.Popen(_snakemake(work, layout), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    # one job at a time, so that the jobs still to run after the first chain (the other chains,
+    # the plans, the merge) leave seconds for the interrupt to land before the response exists
+    proc = subprocess.Popen(_snakemake(work, layout, cores=1), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
         deadline = time.monotonic() + 300
         while not _chains(work, layout) and time.monotonic() < deadline and proc.poll() is None:
