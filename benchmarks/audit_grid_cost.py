@@ -13,12 +13,12 @@ cores). A plan above the run's cap is the cost of the targets, not of the run.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from pathlib import Path
 
 import xarray as xr
 from _record import write_record
+from _results import job_benchmark
 
 COLUMNS = ["packing", "chains", "sweeps per chain planned", "sweeps run", "CPU ms per sweep",
            "setup and pilots CPU s", "CPU h to the targets"]
@@ -26,12 +26,8 @@ COLUMNS = ["packing", "chains", "sweeps per chain planned", "sweeps run", "CPU m
 
 def _setup_and_pilot_seconds(results: Path, packing: str) -> float:
     """The CPU seconds of a packing's setup job and pilot jobs (snakemake's benchmark files)."""
-    total = 0.0
-    for tsv in (results / "benchmarks" / "sample" / packing).glob("*.tsv"):
-        if tsv.stem == "setup" or tsv.stem.startswith("pilot"):
-            with tsv.open() as fh:
-                total += float(next(csv.DictReader(fh, delimiter="\t"))["cpu_time"])
-    return total
+    return sum(job_benchmark(tsv)["cpu_time"] for tsv in (results / "benchmarks" / "sample" / packing).glob("*.tsv")
+               if tsv.stem == "setup" or tsv.stem.startswith("pilot"))
 
 
 def _run_commit(results: Path) -> str:

@@ -31,6 +31,7 @@ from pathlib import Path
 
 import yaml
 from _record import ROOT, write_record
+from _results import job_benchmark
 
 CASE_COLUMNS = ["case", "converged", "R-hat max", "bulk ESS min", "G error max", "sweeps per chain",
                 "CPU s"]
@@ -38,13 +39,7 @@ CASE_COLUMNS = ["case", "converged", "R-hat max", "bulk ESS min", "G error max",
 
 def _cpu_seconds(results: Path) -> float:
     """The CPU seconds of every job, from snakemake's benchmark files (column cpu_time)."""
-    total = 0.0
-    for tsv in (results / "benchmarks").rglob("*.tsv"):
-        with tsv.open() as fh:
-            for row in csv.DictReader(fh, delimiter="\t"):
-                value = row.get("cpu_time", "")
-                total += float(value) if value not in ("", "NA", "-") else 0.0
-    return total
+    return sum(job_benchmark(tsv)["cpu_time"] for tsv in (results / "benchmarks").rglob("*.tsv"))
 
 
 def _case_rows(convergence: Path) -> list[list]:

@@ -16,7 +16,6 @@ whose date the caption gives) beside today's cost model.
 from __future__ import annotations
 
 import argparse
-import csv
 import datetime
 import subprocess
 import sys
@@ -25,6 +24,7 @@ from pathlib import Path
 
 import yaml
 from _record import ROOT, write_record
+from _results import job_benchmark
 
 DEFAULT_TARGETS = ["chains/N160_P321_p1-1_p2-1_F10_rigid/pilot0.nc", "chains/N160_P321_p1-2_p2-0_F1_rigid/pilot0.nc"]
 COLUMNS = ["packing", "job", "CPU s", "CPU s (estimate)", "peak MB", "MB (estimate)", "wall s"]
@@ -41,15 +41,14 @@ def _job_rows(results: Path, estimates: dict) -> list[list]:
     rows = []
     for tsv in sorted((results / "benchmarks" / "sample").glob("*/*.tsv")):
         packing, job = tsv.parent.name, tsv.stem
-        with tsv.open() as fh:
-            measured = next(csv.DictReader(fh, delimiter="\t"))
+        measured = job_benchmark(tsv)
         run, cost = estimates[packing]
         if job == "setup":
             seconds, mb = cost.setup_seconds, cost.setup_mb
         else:  # a pilot or a chain of burn_in sweeps (the slice runs no production chain)
             seconds, mb = run.burn_in * cost.sweep_seconds, cost.chain_mb
-        rows.append([packing, job, round(float(measured["cpu_time"]), 1), round(seconds, 1),
-                     round(float(measured["max_rss"])), round(mb), round(float(measured["s"]), 1)])
+        rows.append([packing, job, round(measured["cpu_time"], 1), round(seconds, 1), round(measured["max_rss"]),
+                     round(mb), round(measured["s"], 1)])
     return rows
 
 
