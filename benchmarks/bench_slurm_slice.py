@@ -37,14 +37,15 @@ def _estimates(config: dict) -> dict:
     return {name: (run, run.cost()) for name, run in runs.items()}
 
 
-def _job_rows(results: Path, estimates: dict) -> list[list]:
+def _job_rows(results: Path, estimates: dict, limit: float) -> list[list]:
+    from hexresponse.cost import setup_job_seconds
     rows = []
     for tsv in sorted((results / "benchmarks" / "sample").glob("*/*.tsv")):
         packing, job = tsv.parent.name, tsv.stem
         measured = job_benchmark(tsv)
         run, cost = estimates[packing]
-        if job == "setup":
-            seconds, mb = cost.setup_seconds, cost.setup_mb
+        if job == "setup":  # with the pilots, where they are in its job
+            seconds, mb = setup_job_seconds(cost, run.burn_in, limit), cost.setup_mb
         else:  # a pilot or a chain of burn_in sweeps (the slice runs no production chain)
             seconds, mb = run.burn_in * cost.sweep_seconds, cost.chain_mb
         rows.append([packing, job, round(measured["cpu_time"], 1), round(seconds, 1), round(measured["max_rss"]),
@@ -73,7 +74,8 @@ def main() -> int:
                   file=sys.stderr)
             return 1
         how = f"{wall / 60:.1f} min in all for the targets {', '.join(args.targets)}"
-    rows = _job_rows(results, _estimates(config))
+    from hexresponse.grid import pilots_apart_seconds
+    rows = _job_rows(results, _estimates(config), pilots_apart_seconds(config))
     for row in rows:
         print(row)
     write_record("slurm_slice", COLUMNS, rows,

@@ -137,6 +137,13 @@ def pilots_apart(cost: CostEstimate, burn_in: int, limit: float = PILOTS_APART_S
     return cost.chains * burn_in * cost.sweep_seconds > limit
 
 
+def setup_job_seconds(cost: CostEstimate, burn_in: int, limit: float = PILOTS_APART_SECONDS) -> float:
+    """The estimated CPU seconds of the packing's setup job: the setup, then every chain's pilot
+    of `burn_in` sweeps unless they are jobs of their own (`pilots_apart` at `limit`)."""
+    pilots = 0 if pilots_apart(cost, burn_in, limit) else cost.chains
+    return cost.setup_seconds + pilots * burn_in * cost.sweep_seconds
+
+
 def _power_law(law: tuple[float, float, float], N: int) -> float:
     a, b, c = law
     return a + b * N ** c

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
-from .cost import CostEstimate, TooLargeCase, check_budget, estimate
+from .cost import PILOTS_APART_SECONDS, CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import FORMAT_VERSION, Layout
 from .planning import PrecisionTarget, Targets
@@ -222,6 +222,11 @@ def check_run_budget(run: Run, config: dict, label: str) -> CostEstimate:
                             "limits.memory_mb", "limits.cpu_hours")
     except TooLargeCase as err:
         raise ConfigError(str(err)) from None
+
+
+def pilots_apart_seconds(config: dict) -> float:
+    """The config's scheduling.pilots_apart_seconds (`cost.pilots_apart`), or its default."""
+    return float((config.get("scheduling") or {}).get("pilots_apart_seconds", PILOTS_APART_SECONDS))
 
 
 def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:

@@ -5,9 +5,9 @@ import re
 import sys
 from pathlib import Path
 
-from hexresponse.cost import PILOTS_APART_SECONDS, pilots_apart
+from hexresponse.cost import pilots_apart, setup_job_seconds
 from hexresponse.figure_registry import FORMATS, figure_groups, wanted, width_check_cases
-from hexresponse.grid import ConfigError, all_chain_runs, runs_from_config
+from hexresponse.grid import ConfigError, all_chain_runs, pilots_apart_seconds, runs_from_config
 from hexresponse.layout import Layout
 from hexresponse.planning import ExtensionPlan
 from hexresponse.samplers import shares_directions
@@ -96,7 +96,7 @@ print(f"grid: {len(CHAIN_RUNS)} packings, {sum(r.chains for r in CHAIN_RUNS.valu
 
 # Packings whose pilots are jobs of their own (`cost.pilots_apart`); the others run theirs in the
 # setup's job. Each rule takes its packings by a wildcard constraint, so one rule makes a setup.
-PILOTS_APART_LIMIT = config.get("scheduling", {}).get("pilots_apart_seconds", PILOTS_APART_SECONDS)
+PILOTS_APART_LIMIT = pilots_apart_seconds(config)
 PILOTS_APART = {name for name, run in CHAIN_RUNS.items()
                 if pilots_apart(COSTS[name], run.burn_in, PILOTS_APART_LIMIT)}
 
@@ -119,10 +119,7 @@ def _minutes(seconds):
 
 
 def _setup_job_seconds(packing):
-    """The estimated seconds of a packing's setup job: the setup, then every chain's pilot
-    unless they are jobs of their own."""
-    pilots = 0 if packing in PILOTS_APART else CHAIN_RUNS[packing].chains
-    return COSTS[packing].setup_seconds + pilots * _chain_seconds(packing, CHAIN_RUNS[packing].burn_in)
+    return setup_job_seconds(COSTS[packing], CHAIN_RUNS[packing].burn_in, PILOTS_APART_LIMIT)
 
 
 def _chain_seconds(packing, sweeps):
