@@ -1,14 +1,17 @@
 """Frictional hit-and-run: cost and mixing against the frictionless sampler, side by side.
 
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
+                  [--regimes "p2 = 0" pressure]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
 and for friction: local patches, the embedded frictionless V and strip modes and the reaction
 exchanges, with the wall group twice per sweep (the default at p2 = 0) and 4x; the same without
-the exchanges, with the strips 4x per sweep (the default under pressure) and every direction
-once (the set before either choice); and local patches alone, it runs
+the exchanges, with the billiard flow of the frictionless sampler (the default under pressure),
+with the strips 4x per sweep and no flow, and every direction once (the set before either
+choice); and local patches alone, it runs
 `chains` chains of `sweeps` sweeps (a tenth more as burn-in) from dispersed starts, and prints
 the setup CPU seconds, CPU microseconds per sweep, the worst grain's R-hat and bulk ESS, and
-the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains.
+the figure of merit FOM = worst-grain bulk ESS per CPU second of the chains. The record is
+friction_moves at N = 10 with both regimes, else friction_moves_N<N>.
 """
 from __future__ import annotations
 
@@ -22,7 +25,14 @@ from _record import write_record
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import FRICTION_PRESSURE_RATES, FRICTION_RATES, ONCE_EACH_RATES
+from hexresponse.samplers.directions import (
+    FLOW_RATES,
+    FRICTION_PRESSURE_RATES,
+    FRICTION_RATES,
+    NO_FLOW,
+    ONCE_EACH_RATES,
+    WALL_FLOW,
+)
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -49,19 +59,22 @@ def main() -> int:
     parser.add_argument("--N", type=int, default=10)
     parser.add_argument("--sweeps", type=int, default=8192)
     parser.add_argument("--chains", type=int, default=4)
+    parser.add_argument("--regimes", nargs="+", choices=list(REGIMES), default=list(REGIMES))
     args = parser.parse_args()
     print(f"N = {args.N}, {args.chains} chains x {args.sweeps} sweeps, dispersed starts")
     print(f"{'regime':<9} {'mu':>4} {'directions':<24} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
           f"{'ESS min':>8} {'FOM':>8}")
-    before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES}
+    before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES, "flow": NO_FLOW}
     wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
     table = []
-    for regime, (p1, p2, F) in REGIMES.items():
+    for regime in args.regimes:
+        p1, p2, F = REGIMES[regime]
         rows = [(0.0, "frictionless", {})]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
-                 (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES}),
-                  ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x}),
-                  ("no exchanges, strips 4x", {"with_exchange_modes": False, "rates": FRICTION_PRESSURE_RATES}),
+                 (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES, "flow": NO_FLOW}),
+                  ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x, "flow": NO_FLOW}),
+                  ("no exchanges, flow", {"with_exchange_modes": False, "rates": FLOW_RATES, "flow": WALL_FLOW}),
+                  ("no exchanges, strips 4x", {**before, "rates": FRICTION_PRESSURE_RATES}),
                   ("no exchanges", before), ("local only", {**before, "with_global_modes": False}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
@@ -69,7 +82,8 @@ def main() -> int:
                   f"{m['ess']:>8.0f} {m['fom']:>8.1f}", flush=True)
             table.append([regime, mu, label, round(m["setup"], 1), round(m["us"]), round(m["rhat"], 4),
                           round(m["ess"]), round(m["fom"], 1)])
-    write_record("friction_moves", ["regime", "mu", "directions", "setup s", "us/sweep", "R-hat max", "ESS min",
+    name = "friction_moves" if args.N == 10 and args.regimes == list(REGIMES) else f"friction_moves_N{args.N}"
+    write_record(name, ["regime", "mu", "directions", "setup s", "us/sweep", "R-hat max", "ESS min",
                                     "FOM"], table,
                  f"Frictional hit-and-run's direction sets at N = {args.N}, {args.chains} chains x {args.sweeps} "
                  "sweeps from dispersed starts; FOM = the worst grain's bulk ESS per CPU second")

@@ -144,6 +144,15 @@ def test_frictional_directions_span_the_null_space_and_are_self_stresses():
     assert np.linalg.matrix_rank(dirs) == null
 
 
+def test_frictional_chains_flow_under_pressure_only():
+    """The billiard flow, which the exact tests above check under pressure, runs there and not at p2 = 0."""
+    for p1, p2, F, flows in ((1.0, 1.0, 3.0, True), (2.0, 0.0, 1.0, False)):
+        case = Case.build(3, p1, p2, F, mu=0.5)
+        setup = prepare(case, "hitandrun")
+        reflections = run_chain(case, "hitandrun", 8, 0, 8, 1, 0, setup=setup).extra["flow_reflections"]
+        assert (setup.directions.flow[0] > 0) == flows and (reflections > 0) == flows, case.describe()
+
+
 @pytest.mark.parametrize("p2, F", [(0.0, 1.0), (1.0, 3.0)])
 def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p2, F):
     from hexresponse.samplers.directions import exchange_modes

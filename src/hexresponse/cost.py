@@ -9,8 +9,8 @@ N = 2000 case is judged in microseconds. The forms follow what the jobs hold and
   contact, each along two lines to the floor and three rows: about n/4 modes of 2N + 5P
   entries; its setup finds ~3N dense boundary modes by block inverse iteration with one sparse factor;
 - a Metropolis sweep updates every q of the triangle below the load, each over its cone;
-- without friction, a hit-and-run sweep ends with a billiard flow whose reflections each pass
-  over every force.
+- a hit-and-run sweep ends with a billiard flow whose reflections each pass over every force
+  (without friction, and with friction under pressure).
 The coefficients were measured on the development machine (benchmarks/bench_scale.py;
 docs/performance.md, "The cost model against measurement") and are rounded up: an estimate
 is a budget.
@@ -26,7 +26,7 @@ BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
 BYTES_PER_ENTRY = 8.0
 SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made while stacking
 # A hit-and-run chain holds its directions once more (the kernel's CSR, value and index) and,
-# without friction, builds the billiard's frame from them: rows scaled, then by rows and by
+# where it flows (`flows`), builds the billiard's frame from them: rows scaled, then by rows and by
 # columns, with scipy's copies alive at the peak. Measured at N = 160 under pressure: 2977 MB
 # for a pilot, against 1362 estimated for its system and directions (benchmarks/records/slurm_slice.json).
 KERNEL_BYTES_PER_ENTRY = 16.0
@@ -48,6 +48,15 @@ SETUP_SECONDS = {"metropolis": (0.7, 1.0e-6, 2.0), "hitandrun": (2.0, 7e-4, 2.7)
 # friction against frictionless hit-and-run: memory, seconds per sweep, setup seconds (two
 # variables per contact, three rows per grain, and the hull's LP); rough, from N = 10 and 20
 FRICTION_FACTORS = (2.0, 2.0, 10.0)
+# friction's flow against the frictionless one: twice the forces, each reflecting about twice as
+# often (under pressure, N = 10 and 20: benchmarks/records/friction_moves*.json)
+FRICTION_FLOW_FACTOR = 4.0
+
+
+def flows(case: Case, sampler: str) -> bool:
+    """Whether the chains of `case` end each sweep with the billiard flow: hit-and-run without
+    friction, and with friction under pressure (`samplers.directions.frictional_flow`)."""
+    return sampler == "hitandrun" and (not case.mu or case.p2 > 0)
 
 
 def n_grains(N: int, P: int) -> int:
@@ -110,14 +119,15 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     batch_mb = batches * n * BYTES_PER_ENTRY * mb
     chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
     if sampler == "hitandrun":
-        per_entry = KERNEL_BYTES_PER_ENTRY + (0.0 if case.mu else FRAME_BYTES_PER_ENTRY)
+        per_entry = KERNEL_BYTES_PER_ENTRY + (FRAME_BYTES_PER_ENTRY if flows(case, sampler) else 0.0)
         chain_mb += friction[0] * v_entries * per_entry * mb
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
-    if sampler == "hitandrun" and not case.mu:
+    if flows(case, sampler):
         flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
-        sweep_seconds += _power_law(flow, N) * (P / (2 * N + 1)) ** 2
+        factor = FRICTION_FLOW_FACTOR if case.mu else 1.0
+        sweep_seconds += factor * _power_law(flow, N) * (P / (2 * N + 1)) ** 2
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
                         friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
                         sweep_seconds * longest_chain, chains)

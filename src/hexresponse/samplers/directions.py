@@ -22,7 +22,7 @@ Wheels, patches and the complement span the null space, which makes the sampler 
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
 (`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
 mixing, `billiard`, its rows lengthened by kind, `FLOW_FRAME_SCALES`; with friction
-`FRICTION_RATES` at p2 = 0, `FRICTION_PRESSURE_RATES` under pressure, and no flow). Built
+`FRICTION_RATES` and no flow at p2 = 0, and under pressure the frictionless rates and flow). Built
 once per packing (about 7 s at N = 40, 46 s at N = 80) and stored by `setups`.
 """
 from __future__ import annotations
@@ -327,8 +327,8 @@ FLOW_FRAME_SCALES = (1.0, 1.0, 2.0, 3.0)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
 # trade is the slow mode there (benchmarks/bench_friction.py).
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
-# Friction under pressure: no exchanges (they cost more than they gain), and the carried-over
-# strips 4x per sweep, for the left-wall mode that limits those chains as without friction.
+# Friction under pressure without the flow (a benchmark's option): no exchanges (they cost more
+# than they gain), and the carried-over strips 4x per sweep, for the left-wall mode.
 FRICTION_PRESSURE_RATES = (1.0, 1.0, 1.0, 4.0, 1.0 / BOUNDARY_FRACTION)
 DENSE_LIMIT = 1500   # reduced variables; above it the sparse route is cheaper and fits in memory
 ZERO_SHIFT = 1e-10   # of the block inverse iteration for the boundary modes
@@ -483,20 +483,26 @@ FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 var
 
 def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius: int = FRICTION_PATCH_RADIUS,
                              rates: tuple[float, ...] | None = None,
-                             with_exchange_modes: bool | None = None) -> DirectionSet:
+                             with_exchange_modes: bool | None = None,
+                             flow: tuple[float, float] | None = None) -> DirectionSet:
     """Directions for the frictional system: around every grain, an orthonormal basis of the
     self-stresses supported on the contacts within `radius` of it (normal and tangential
     parts together, torque balanced), stored as the patch group; the frictionless V and wall
     strip modes with t = 0 (`_embedded`), unless `with_global_modes` is False; the frictional
     reaction exchanges (`exchange_modes`, with the strips in the wall group), by default only
     without top pressure, where they pay; and the dense complement of the patch modes' span in
-    the null space, so that the set spans it and the sampler is exact. Rates default to
-    FRICTION_RATES with the exchanges and to FRICTION_PRESSURE_RATES without."""
+    the null space, so that the set spans it and the sampler is exact.
+
+    At p2 = 0 the default is the exchanges, FRICTION_RATES and no flow; under pressure it is
+    the frictionless one: the billiard flow (WALL_FLOW, FLOW_FRAME_SCALES) over the patches, V
+    and strip modes, with FLOW_RATES' chords. `rates` and `flow` override the defaults."""
     system = hull.system
     if with_exchange_modes is None:
         with_exchange_modes = system.loads.p2 == 0
+    if flow is None:
+        flow = frictional_flow(system.loads.p2)
     if rates is None:
-        rates = FRICTION_RATES if with_exchange_modes else FRICTION_PRESSURE_RATES
+        rates = FRICTION_RATES if with_exchange_modes else (FLOW_RATES if flow[0] > 0 else FRICTION_PRESSURE_RATES)
     pos = np.flatnonzero(hull.positive)
     A_sparse = system.A[:, pos].tocsr()
     local = patch_modes(system, hull.positive, radius, centres=range(system.packing.n_grains))
@@ -516,7 +522,17 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), 0, int(local.shape[0]), int(v.shape[0]), int(n_boundary),
-                        int(strips.shape[0]), tuple(rates))
+                        int(strips.shape[0]), tuple(rates), tuple(flow),
+                        FLOW_FRAME_SCALES if flow[0] > 0 else UNSCALED_FRAME)
+
+
+def frictional_flow(p2: float) -> tuple[float, float]:
+    """The frictional set's default billiard flow: the frictionless one (WALL_FLOW) under pressure,
+    where it carries the wall mode as without friction (benchmarks/bench_friction.py, 3x the worst
+    grain's ESS per CPU second at N = 10 and 20); none at p2 = 0, where the slow modes are the
+    reaction trade, which the exchanges move, and the top row's load split, which no linear move
+    mixes (docs/statistics.md)."""
+    return WALL_FLOW if p2 > 0 else NO_FLOW
 
 
 def _normal_tangential_basis(system, pos: np.ndarray) -> sp.csr_matrix:

@@ -47,10 +47,10 @@ def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup
         One of `SAMPLERS`.
     options : dict, optional
         The hit-and-run directions, for the benchmarks to measure each kind's gain: rates (the
-        moves per direction per sweep by group); without friction flow (the billiard's time per
+        moves per direction per sweep by group); flow (the billiard's time per
         sweep and persistence), frame_scales (the length of each kind's rows in its frame),
-        with_v_modes, with_local_modes and with_strip_modes; with friction with_global_modes and
-        with_exchange_modes.
+        with_v_modes, with_local_modes and with_strip_modes (without friction); with friction
+        with_global_modes and with_exchange_modes.
     shared : Setup, optional
         The setup of another load on the same geometry. It lends its direction set where
         `shares_directions` allows and the same forces can be positive (the V modes are most of
@@ -69,7 +69,8 @@ def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup
     if sampler == "hitandrun" and case.mu:
         directions = frictional_direction_set(hull, options.get("with_global_modes", True),
                                               rates=options.get("rates"),
-                                              with_exchange_modes=options.get("with_exchange_modes"))
+                                              with_exchange_modes=options.get("with_exchange_modes"),
+                                              flow=options.get("flow"))
     elif sampler == "hitandrun":
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", FLOW_RATES),
