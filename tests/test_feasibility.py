@@ -122,3 +122,25 @@ def test_an_lp_verdict_is_cached(tmp_path, monkeypatch):
         with pytest.raises(InfeasibleCase, match="too large"):
             feasibility.check_feasible(case.system, tmp_path)
     assert len(calls) == 1 and len(list(tmp_path.glob("*.json"))) == 1
+
+
+def test_a_centre_lp_that_finds_no_margin_falls_back_to_a_certified_state(monkeypatch):
+    """Forces that can be positive only far below HiGHS's tolerance (friction above tan 30 degrees
+    at p2 = 0, N = 20) leave the max-min LP at 0: the hull still gets a relative-interior point,
+    balanced, every positive force > 0. Here the centre LP is made to report no margin."""
+    import hexresponse.feasibility as feasibility
+    real, calls = feasibility._lp, []
+
+    def no_margin_at_the_centre(c, *args, **kwargs):
+        res = real(c, *args, **kwargs)
+        calls.append(res)
+        if len(calls) == 2:
+            res.x[-1] = 0.0
+        return res
+
+    monkeypatch.setattr(feasibility, "_lp", no_margin_at_the_centre)
+    case = Case.build(3, 2.0, 0.0, 1.0, mu=1.0)   # above tan 30 degrees: the LPs decide
+    hull = feasibility.analyse_lp(case.system)
+    assert len(calls) == 2 and hull.margin > 0
+    assert hull.interior[hull.positive].min() == hull.margin and not hull.interior[~hull.positive].any()
+    assert np.abs(case.system.A @ hull.interior - case.system.b).max() <= 1e-7 * max(case.p1, case.F)

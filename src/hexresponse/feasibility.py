@@ -398,6 +398,7 @@ def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
                 "spans many decades; docs/model.md, friction)") if system.mu else ""
         raise InfeasibleCase(f"{describe_case(system)}: the feasibility linear program failed ({res.message}){hint}")
     positive = res.x[n + 1:] > 0.5
+    certified = np.clip(res.x[:n], 0, None) / res.x[n]   # a state: A f = b, every positive force >= 1/lam
 
     # Chebyshev-like centre: maximise the smallest positive force.
     pos = np.flatnonzero(positive)
@@ -409,11 +410,19 @@ def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
                       sp.csc_matrix(np.ones((k, 1)))])
     bounds = [(0, None) if p else (0, 0) for p in positive] + [(0, scale)]
     res = _lp(c, A_eq, b, bounds, A_ub=A_ub, b_ub=np.zeros(k))
-    if res.status != 0 or res.x[-1] <= tol * scale and k:
-        raise InfeasibleCase(f"{describe_case(system)} is infeasible: its polytope has no interior")
-    interior = np.clip(res.x[:n], 0, None)
+    interior = np.clip(res.x[:n], 0, None) if res.status == 0 else None
+    margin = float(res.x[-1]) if res.status == 0 and k else 0.0
+    if k and not margin > tol * scale:
+        # Some forces can be positive only far below the loads (with friction above tan 30 degrees
+        # at p2 = 0, the load the top row carries sideways decays geometrically, to a few 1e-8 of
+        # the loads at N = 20), below HiGHS's feasibility tolerance (1e-7): the centre's smallest
+        # force comes out 0. Halfway to the first LP's state keeps every one of them positive.
+        interior = certified if interior is None else 0.5 * (interior + certified)
+        margin = float(interior[positive].min())
+        if not margin > 0:
+            raise InfeasibleCase(f"{describe_case(system)} is infeasible: its polytope has no interior")
     interior[~positive] = 0.0
-    return Hull(system, positive, interior, float(res.x[-1]) if k else 0.0)
+    return Hull(system, positive, interior, margin)
 
 
 def dispersed_point(hull: Hull, rng: np.random.Generator, reach: float = 0.9) -> np.ndarray:
