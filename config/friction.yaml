@@ -1,26 +1,46 @@
-# Friction (Fig 9), added on top of a grid that has the N = 20 frictionless cases
-# (p2 = 0 with p1 = 2, F = 1, and p1 = p2 = 1 with F = 10), which are Fig 9's mu = 0:
+# Friction (Figs 9 and 10), added on top of a grid that has the frictionless cases of Fig 3
+# (p2 = 0 with p1 = 2, F = 1, at N = 10 and 20) and the N = 20 case of Fig 4 (p1 = p2 = 1, F = 10):
 #   .venv/bin/snakemake -j2 --configfile config/friction.yaml                      (the paper grid)
 #   .venv/bin/snakemake -j2 --configfile config/extended.yaml config/friction.yaml
-# Snakemake merges this file into the grid's config: `figures` gains fig9, and `extra_cases`
-# (appended to `cases`) holds the frictional cases, which always use hit-and-run.
-# At p2 = 0 the reaction exchanges make mu <= 0.3 cheap to mix (docs/performance.md, friction):
-# four times the quick preset's work cap lets mu <= 0.3 converge (about 2 CPU minutes a chain);
-# mu = 0.5 gets the same.
-# Under pressure the left-wall mode is slow, as without friction: with the strips moved 4x per
-# sweep, five times the cap (65 536 sweeps, about 2.5 CPU minutes a chain) converges mu = 0.1 and
-# 0.5, and mu = 0.3 and 1 take about nine times (113 664 sweeps).
+# Snakemake merges this file into the grid's config: `figures` gains fig9 and fig10, and
+# `extra_cases` (appended to `cases`) holds the frictional cases, which always use hit-and-run,
+# and the frictionless pressure case at N = 10 that Fig 10 compares them with.
+# mu = 1000 stands for no sliding (G tends to that limit as 1/mu, docs/model.md); mu = 0.001 at
+# N = 10 for the limit mu -> 0+, against mu = 0.
+# At p2 = 0 the reaction exchanges make mu <= 0.5 cheap to mix (docs/performance.md, friction):
+# at N = 20 four times the quick preset's work cap lets them converge (about 2 CPU minutes a
+# chain). Above tan 30 degrees (mu = 1 and 1000) the top row's load split is not mixed at p2 = 0,
+# and those cases stop at the cap, marked NOT CONVERGED (docs/statistics.md).
+# Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
+# about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.001}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.1}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1, max_work: 2.0e+10}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3, max_work: 3.5e+10}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.5, max_work: 2.0e+10}
-  - {N: 20, p1: 1, p2: 1, F: 10, mu: 1, max_work: 3.5e+10}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1000}
+  - {N: 10, p1: 1, p2: 1, F: 10}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.001}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.1}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.3}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.5}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 1}
+  - {N: 10, p1: 1, p2: 1, F: 10, mu: 1000}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.1, max_work: 1.9e+10}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.3, max_work: 1.9e+10}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 0.5, max_work: 1.9e+10}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 1, max_work: 1.9e+10}
+  - {N: 20, p1: 1, p2: 1, F: 10, mu: 1000, max_work: 1.9e+10}
 
 figures:
-  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}
-  # the width against depth (Fig 10 and its findings rows); list more N to test the collapse
-  fig10: {N: [20], mu: [0, 0.1, 0.3, 0.5, 1], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}
+  fig9: {N: 20, mu: [0, 0.1, 0.3, 0.5, 1, 1000], p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}
+  # the width against depth (Fig 10 and its findings rows) at every N listed, which tests the
+  # collapse; and the limit mu -> 0+ against mu = 0
+  fig10: {N: [10, 20], mu: [0, 0.1, 0.3, 0.5, 1, 1000], limit: {N: 10, mu: 0.001},
+          p2_zero: {p1: 2, F: 1}, pressure: {p: 1, F_over_p: 10}}

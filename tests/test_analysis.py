@@ -250,3 +250,21 @@ def test_two_propagating_peaks_are_told_from_an_elastic_one():
     (case,) = friction_width([ds])["cases"]
     assert case["double_peak"] and case["picture"].startswith("propagating")
     assert case["beta"] == pytest.approx(1.0, abs=0.05)
+
+
+@pytest.mark.parametrize("p2", [0.0, 1.0])
+def test_the_limit_mu_to_zero_is_compared_with_mu_zero_and_with_the_exact_tiny_case(p2):
+    from hexresponse.analysis import friction_width
+    from hexresponse.claims import friction_limit
+    same = [_widening(10, lambda i: 0.8 * i ** 0.5, p2=p2, mu=mu) for mu in (0.0, 0.001)]
+    wider = _widening(10, lambda i: 0.9 * i ** 0.5, p2=p2, mu=0.001)
+    (agree,) = friction_width(same)["limit"]
+    (differ,) = friction_width([same[0], wider])["limit"]
+    assert agree["mu"] == 0.001 and agree["p_value"] > 0.5 and agree["largest_z"] < 1e-9
+    assert differ["p_value"] < 1e-3 and differ["largest_z"] > 10
+    exact = agree["exact"]["layer_1_G"]
+    # the exact limit: the frictionless split under pressure is not friction's mu -> 0+ one; at p2 = 0 it is
+    assert np.allclose(exact["0"], exact["0.001"], atol=1e-4) == (p2 == 0)
+    row = friction_limit(friction_width([same[0], wider]))
+    assert row.verdict == "measured" and "differs" in row.note
+    assert friction_width([same[0]])["limit"] == [] and friction_limit({"limit": []}).verdict == "not run"

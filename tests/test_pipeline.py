@@ -119,11 +119,15 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
     runs = runs_from_config(extended, feasibility=False)
     groups = figure_groups(runs, extended["figures"])
     by_name = {r.name: r for r in runs}
-    assert len(groups["fig9"]) == 10  # mu in {0, 0.1, 0.3, 0.5, 1} in both regimes
-    assert sorted(by_name[n].case.mu for n in groups["fig9"]) == [0, 0, 0.1, 0.1, 0.3, 0.3, 0.5, 0.5, 1, 1]
+    mus = [0, 0.1, 0.3, 0.5, 1, 1000]
+    assert len(groups["fig9"]) == 12  # every mu in both regimes, at N = 20
+    assert sorted(by_name[n].case.mu for n in groups["fig9"]) == sorted(2 * mus)
     assert all(not by_name[n].case.mu for g in ("fig3", "fig4a", "fig4b", "fig6", "fig8") for n in groups[g])
     assert all(by_name[n].sampler == "hitandrun" for n in groups["fig9"] if by_name[n].case.mu)
-    assert sorted(groups["fig10"]) == sorted(groups["fig9"])  # the same cases, at its one N
+    # Fig 10: fig9's cases, the same at N = 10, and the limit mu = 0.001 at N = 10, once each
+    assert set(groups["fig9"]) < set(groups["fig10"]) and len(set(groups["fig10"])) == len(groups["fig10"]) == 26
+    assert sorted((by_name[n].case.N, by_name[n].case.mu) for n in groups["fig10"] if by_name[n].case.N == 10) \
+        == sorted(2 * [(10, mu) for mu in [0.001, *mus]])
     assert {"fig9_friction", "fig10_friction_width"} <= {e.name for e in wanted(extended)}
     assert "fig9_friction" not in [e.name for e in wanted(PAPER)] and "fig9" not in PAPER["figures"]
     c = copy.deepcopy(extended)

@@ -18,12 +18,15 @@ used and the result lists them under "unconverged_inputs".
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import scipy.optimize
 import scipy.stats
 import xarray as xr
 
 from .case import Case
+from .exact import exact_response
 from .geometry import layer_at
 
 
@@ -99,6 +102,25 @@ def contrast(ds: xr.Dataset, i: int, side: str) -> tuple[float, float, float, fl
         return np.nan, np.nan, np.nan, np.nan
     return (G[edge] - G[inner1], float(np.hypot(err[edge], err[inner1])),
             G[inner1] - G[inner2], float(np.hypot(err[inner1], err[inner2])))
+
+
+def chi2_agreement(datasets: list[xr.Dataset], max_layer: int, halo: int = 2) -> tuple[float, int, float]:
+    """chi^2 of the hypothesis that G(i, X - X0) is the same in every dataset, over layers
+    1..max_layer and |X - X0| <= i/2 + halo: (chi^2, dof, p-value)."""
+    chi2, dof = 0.0, 0
+    for i in range(1, max_layer + 1):
+        rows = [row_profile(ds, i) for ds in datasets]
+        keys = set.intersection(*({round(float(x) * 2) for x in X if abs(x) <= i / 2 + halo} for X, _, _ in rows))
+        for key in keys:
+            values = np.array([G[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, G, _ in rows])
+            errors = np.array([e[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, _, e in rows])
+            if np.any(errors <= 0):
+                continue
+            w = 1 / errors ** 2
+            mean = np.sum(w * values) / np.sum(w)
+            chi2 += float(np.sum(w * (values - mean) ** 2))
+            dof += len(values) - 1
+    return chi2, dof, float(scipy.stats.chi2.sf(chi2, dof)) if dof else float("nan")
 
 
 def _interp(x_new, x, y, err):
@@ -760,6 +782,10 @@ def friction_table(result: dict) -> list[dict]:
 
 # --- friction: how the response widens with depth ----------------------------------------------
 PICTURES = {"diffusive": 0.5, "elastic": 1.0}   # the width exponent of each single-peak picture
+LIMIT_MU = 0.01        # a friction coefficient up to which a case stands for the limit mu -> 0+
+# the tiny packings whose exact centroids show the limit, per regime (the loads that fit them)
+LIMIT_EXACT = {"p2 = 0": {"N": 2, "P": 5, "p1": 2.0, "p2": 0.0, "F": 1.0},
+               "pressure": {"N": 1, "P": 3, "p1": 1.0, "p2": 1.0, "F": 1.0}}
 SIGMAS_PEAK = 3.0      # a lattice-direction peak remains where its contrast exceeds this many errors
 WIDTH_FROM_LAYER = 2   # the top layers are the load's own neighbourhood, not yet a spread
 
@@ -817,7 +843,7 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
         exponent while they exist, whether two peaks remain at z = depth (contrast > 3 errors on
         both sides) and the picture the numbers fit. "collapse": per (regime, mu) with two or more
         N, sigma/N at the depths that are layers of every N, and the chi^2 of their spread about
-        the weighted mean (a collapse: p-value >= 1e-3).
+        the weighted mean (a collapse: p-value >= 1e-3). "limit": `friction_limit`.
     """
     cases = []
     for ds in sorted(datasets, key=lambda d: (float(d.attrs["p2"]) > 0, float(d.attrs.get("mu", 0.0)),
@@ -866,7 +892,7 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
             if dof:
                 collapse.append({"regime": regime, "mu": mu, "N": Ns, "depths": rows, "chi2": chi2, "dof": dof,
                                  "p_value": float(scipy.stats.chi2.sf(chi2, dof))})
-    return {"cases": cases, "collapse": collapse, "depth": depth,
+    return {"cases": cases, "collapse": collapse, "limit": friction_limit(datasets), "depth": depth,
             "method": "sigma(i)^2 = sum G (X - X0)^2 / sum G per row; sigma ~ i^beta fitted in logs on layers "
                       f"{WIDTH_FROM_LAYER}..{FIT_DEPTH} N; two peaks remain where both lattice-direction contrasts "
                       f"exceed 3 errors at z = {depth}; collapse: chi^2 of sigma/N across N at shared depths"}
@@ -875,3 +901,37 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
 def friction_width_table(result: dict) -> list[dict]:
     """Flat rows for friction_width.csv: one per case, without the per-layer series."""
     return [{k: v for k, v in c.items() if k not in ("layers", "width", "width_err")} for c in result["cases"]]
+
+
+def friction_limit(datasets: list[xr.Dataset]) -> list[dict]:
+    """The limit mu -> 0+ against the frictionless ensemble, per regime and N that has both a
+    case with 0 < mu <= LIMIT_MU and one with mu = 0.
+
+    As mu -> 0 the frictional polytope is a slab about the frictionless one whose thickness, the
+    tangential freedom ~mu n of every contact, varies from state to state; its uniform measure
+    weighs the frictionless states by that thickness, so its limit need not be the frictionless
+    response (docs/model.md). Each entry gives the sampled comparison over every grain
+    (`chi2_agreement`, all layers) with the largest difference in standard errors, and the exact
+    centroids of a tiny packing of the same loads (LIMIT_EXACT) at both mu.
+    """
+    out = []
+    for ds in datasets:
+        case = Case.from_attrs(ds.attrs)
+        if not 0 < case.mu <= LIMIT_MU:
+            continue
+        partner = next((d for d in datasets if Case.from_attrs(d.attrs) == replace(case, mu=0.0)), None)
+        if partner is None:
+            continue
+        chi2, dof, p = chi2_agreement([partner, ds], case.N, halo=case.N)
+        diff = np.abs(ds.G.values - partner.G.values) / np.hypot(ds.G_err.values, partner.G_err.values)
+        diff = np.where(np.isfinite(diff), diff, 0.0)
+        i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
+        regime = "pressure" if case.p2 > 0 else "p2 = 0"
+        tiny = Case.build(**LIMIT_EXACT[regime])
+        exact = {f"{mu:g}": exact_response(tiny.packing, tiny.loads, "centroid", mu=mu)["G"][
+            tiny.packing.layer_of == 1].round(4).tolist() for mu in (0.0, case.mu)}
+        out.append({"regime": regime, "N": case.N, "mu": case.mu, "cases": [replace(case, mu=0.0).name, case.name],
+                    "converged": int(ds.attrs.get("converged", 1)) and int(partner.attrs.get("converged", 1)),
+                    "chi2": chi2, "dof": dof, "p_value": p, "largest_z": float(diff[i, j]),
+                    "largest_at": [int(i), int(j)], "exact": {**LIMIT_EXACT[regime], "layer_1_G": exact}})
+    return out

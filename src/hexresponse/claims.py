@@ -20,10 +20,9 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
-import scipy.stats
 import xarray as xr
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, contrast, edge_series, richest_N, row_profile
+from .analysis import CENTRE_FROM_LAYER, centre_series, chi2_agreement, contrast, edge_series, richest_N, row_profile
 from .case import Case
 
 SIGMAS = 3.0          # a claimed difference must exceed this many standard errors
@@ -55,25 +54,6 @@ def _verdict(ok: bool, *datasets: xr.Dataset, asymptotic: bool = False) -> str:
 
 def _pm(value: float, err: float, digits: int = 4) -> str:
     return f"{value:.{digits}f} ± {err:.{digits}f}"
-
-
-def chi2_agreement(datasets: list[xr.Dataset], max_layer: int, halo: int = 2) -> tuple[float, int, float]:
-    """chi^2 of the hypothesis that G(i, X - X0) is the same in every dataset, over layers
-    1..max_layer and |X - X0| <= i/2 + halo: (chi^2, dof, p-value)."""
-    chi2, dof = 0.0, 0
-    for i in range(1, max_layer + 1):
-        rows = [row_profile(ds, i) for ds in datasets]
-        keys = set.intersection(*({round(float(x) * 2) for x in X if abs(x) <= i / 2 + halo} for X, _, _ in rows))
-        for key in keys:
-            values = np.array([G[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, G, _ in rows])
-            errors = np.array([e[np.flatnonzero(np.rint(X * 2) == key)[0]] for X, _, e in rows])
-            if np.any(errors <= 0):
-                continue
-            w = 1 / errors ** 2
-            mean = np.sum(w * values) / np.sum(w)
-            chi2 += float(np.sum(w * (values - mean) ** 2))
-            dof += len(values) - 1
-    return chi2, dof, float(scipy.stats.chi2.sf(chi2, dof)) if dof else float("nan")
 
 
 # --- p2 = 0 (Fig 3 and the collapse) ---------------------------------------------------------
@@ -461,6 +441,31 @@ def friction_collapse(friction_width: dict, regime: str) -> Finding:
                    verdict + ("" if converged else " (unconverged inputs)"))
 
 
+def friction_limit(friction_width: dict) -> Finding:
+    """Whether friction's mu -> 0+ limit is the frictionless ensemble, per regime: the sampled G at
+    a tiny mu against mu = 0 over every grain (`analysis.friction_limit`), beside the exact
+    centroids of a tiny packing. A measurement: the limit weighs the frictionless states by their
+    tangential thickness, so it may differ (p < P_VALUE_MIN) or not."""
+    claim = "beyond the paper: friction's limit μ -> 0+ against the frictionless ensemble"
+    measure = "χ² of G at a tiny μ against μ = 0 over every grain, and the exact G on layer 1 of a tiny packing"
+    entries = friction_width.get("limit", [])
+    if not entries:
+        return Finding(claim, measure, "", "needs figures.fig10.limit (config/friction.yaml)", "not run")
+    parts, notes = [], []
+    for e in entries:
+        ex = e["exact"]
+        small, zero = ex["layer_1_G"][f"{e['mu']:g}"], ex["layer_1_G"]["0"]
+        exact = ("the same" if np.allclose(small, zero, atol=1e-4)
+                 else f"{', '.join(f'{g:.4f}' for g in small)} against {', '.join(f'{g:.4f}' for g in zero)}")
+        parts.append(f"{e['regime']}, N={e['N']}, μ={e['mu']:g}: χ²/dof = {e['chi2']:.1f}/{e['dof']} "
+                     f"(p = {e['p_value']:.2g}), largest {e['largest_z']:.1f}σ at (i, j) = {tuple(e['largest_at'])}; "
+                     f"exact N={ex['N']}, P={ex['P']}, p1={ex['p1']:g}, p2={ex['p2']:g}, F={ex['F']:g}: {exact}")
+        notes.append(f"{e['regime']}: {'differs' if e['p_value'] < P_VALUE_MIN else 'the same within errors'}")
+    converged = all(e["converged"] for e in entries)
+    return Finding(claim, measure, "; ".join(parts), ", ".join(" against ".join(e["cases"]) for e in entries),
+                   "measured" + ("" if converged else " (unconverged inputs)"), "; ".join(notes))
+
+
 def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Dataset], collapse: dict,
              profile_F_over_p: float, width: tuple[xr.Dataset, xr.Dataset] | None = None,
              penetration: dict | None = None, force_distribution: dict | None = None,
@@ -480,6 +485,7 @@ def findings(fig3: list[xr.Dataset], fig4: list[xr.Dataset], fig6: list[xr.Datas
     if friction_width is not None:
         rows += [f(friction_width, regime) for regime in ("p2 = 0", "pressure")
                  for f in (friction_widening, friction_collapse)]
+        rows.append(friction_limit(friction_width))
     return [asdict(r) for r in rows]
 
 

@@ -184,6 +184,14 @@ properties:
         properties:
           N: {type: array, items: {type: integer, minimum: 4}, minItems: 1, description: "the sizes compared; with two or more, the widths' collapse at fixed z = i/N is tested"}
           mu: {type: array, items: {type: number, minimum: 0}, minItems: 1, description: friction coefficients (0 is the frictionless case)}
+          limit:
+            type: object
+            description: "optional: the limit mu -> 0+ against mu = 0, sampled at one N in each regime (cases with this mu and with mu = 0 at that N), beside the exact centroids of a tiny packing"
+            required: [N, mu]
+            properties:
+              N: {type: integer, minimum: 4}
+              mu: {type: number, exclusiveMinimum: 0, maximum: 0.01, description: "the tiny friction coefficient that stands for the limit"}
+            additionalProperties: false
           p2_zero:
             type: object
             required: [p1, F]

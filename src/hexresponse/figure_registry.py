@@ -143,11 +143,16 @@ def _fig9_group(runs: list[Run], f9: dict) -> list[str]:
 
 def _fig10_group(runs: list[Run], f10: dict) -> list[str]:
     """Fig 10: for every N of its list, one case per mu in each regime: p2 = 0 with (p1, F), and
-    pressure p1 = p2 = p with F/p."""
+    pressure p1 = p2 = p with F/p; with a `limit` (N, mu), also the tiny mu and mu = 0 at that
+    N in each regime, for the limit mu -> 0+ (`analysis.friction_limit`)."""
     p = f10["pressure"]["p"]
-    regimes = [(f10["p2_zero"]["p1"], 0.0, f10["p2_zero"]["F"], f10["mu"]),
-               (p, p, p * f10["pressure"]["F_over_p"], f10["mu"])]
-    return _friction_cases(runs, "fig10", "compares friction across N and depth", f10["N"], regimes)
+    loads = [(f10["p2_zero"]["p1"], 0.0, f10["p2_zero"]["F"]), (p, p, p * f10["pressure"]["F_over_p"])]
+    names = _friction_cases(runs, "fig10", "compares friction across N and depth", f10["N"],
+                            [(*load, f10["mu"]) for load in loads])
+    if "limit" in f10:
+        names += _friction_cases(runs, "fig10", "compares the limit mu -> 0+ with mu = 0", [f10["limit"]["N"]],
+                                 [(*load, [0.0, f10["limit"]["mu"]]) for load in loads])
+    return list(dict.fromkeys(names))
 
 
 def _fig8_group(runs: list[Run], f8: dict) -> list[str]:
