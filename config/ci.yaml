@@ -34,6 +34,9 @@ cases:
   - {N: 4, p1: 3, p2: 0, F: 1, mu: 1}
   - {N: 4, p1: 1, p2: 1, F: 3}
   - {N: 4, p1: 1, p2: 1, F: 3, mu: 1}
+  # Fig 10's limit mu -> 0+ against mu = 0
+  - {N: 4, p1: 3, p2: 0, F: 1, mu: 0.001}
+  - {N: 4, p1: 1, p2: 1, F: 3, mu: 0.001}
 
 analysis:
   interior_depths: [0.5]
@@ -47,4 +50,4 @@ figures:
   fig6: {N: 8, p1: 2, F_over_p1: [0.5, 3], pressure: {p: 1, F_over_p: 10}}
   fig8: {N: 6, p2: 1, F_over_p2: 10, p1_over_p2: [1]}
   fig9: {N: 4, mu: [0, 1], p2_zero: {p1: 3, F: 1}, pressure: {p: 1, F_over_p: 3}}
-  fig10: {N: [4], mu: [0, 1], p2_zero: {p1: 3, F: 1}, pressure: {p: 1, F_over_p: 3}}
+  fig10: {N: [4], mu: [0, 1], limit: {N: 4, mu: 0.001}, p2_zero: {p1: 3, F: 1}, pressure: {p: 1, F_over_p: 3}}
