@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: install figures findings findings-extended docs test lint pytest ci-grid bench-hopsy slurm-local
+.PHONY: install figures findings findings-extended findings-friction docs test lint pytest ci-grid bench-hopsy slurm-local
 
 $(STAMP): environment-lock.txt pyproject.toml
 	python3 -m venv $(VENV)
@@ -31,6 +31,12 @@ findings: $(STAMP)
 findings-extended: $(STAMP)
 	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/extended.yaml
 	cp results/extended/analysis/findings.md docs/findings-extended.md
+
+# docs/findings-friction.md: the page with the friction rows (config/friction.yaml on the paper
+# grid, the quick preset), from results/
+findings-friction: $(STAMP)
+	$(VENV)/bin/snakemake -j2 --workflow-profile profiles/default --configfile config/friction.yaml
+	cp results/analysis/findings.md docs/findings-friction.md
 
 # the tables the docs quote from benchmarks/records/, and config/README.md from the schema
 docs: $(STAMP)
