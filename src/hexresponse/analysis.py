@@ -734,6 +734,11 @@ def force_distribution_table(result: dict) -> list[dict]:
             for c in result["cases"] for name, v in c["classes"].items()]
 
 
+def _regime(case: Case) -> str:
+    """The friction analyses' name of a case's regime."""
+    return "pressure" if case.p2 > 0 else "p2 = 0"
+
+
 FRICTION_DEPTH = 0.5  # the layer where Fig 9's edge, contrast and width are compared
 
 
@@ -761,7 +766,7 @@ def friction(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) -> dict:
         centre = np.flatnonzero(np.abs(X) < 1e-9)
         cases.append({
             "case": case.name, "N": case.N, "mu": case.mu, "p1": case.p1, "p2": case.p2, "F": case.F,
-            "regime": "pressure" if case.p2 > 0 else "p2 = 0", "layer": i,
+            "regime": _regime(case), "layer": i,
             "converged": int(ds.attrs.get("converged", 1)),
             "edge": float(np.mean([e[0] for e in edges])), "edge_err": float(np.mean([e[1] for e in edges])),
             "contrast": float(np.mean([c[0] for c in contrasts])),
@@ -860,7 +865,7 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
         peak_beta = float(np.mean([p["beta"] for p in fitted])) if fitted else float("nan")
         peak_err = float(np.mean([p["beta_err"] for p in fitted])) if fitted else float("nan")
         cases.append({"case": case.name, "N": case.N, "mu": case.mu,
-                      "regime": "pressure" if case.p2 > 0 else "p2 = 0",
+                      "regime": _regime(case),
                       "converged": int(ds.attrs.get("converged", 1)), "layers": i.tolist(),
                       "width": sigma.tolist(), "width_err": err.tolist(),
                       "fit_layers": [int(i[fit_on].min()), int(i[fit_on].max())] if fit_on.any() else [],
@@ -912,7 +917,7 @@ def friction_limit(datasets: list[xr.Dataset]) -> list[dict]:
     weighs the frictionless states by that thickness, so its limit need not be the frictionless
     response (docs/model.md). Each entry gives the sampled comparison over every grain
     (`chi2_agreement`, all layers) with the largest difference in standard errors, and the exact
-    centroids of a tiny packing of the same loads (LIMIT_EXACT) at both mu.
+    centroids of a tiny packing in the same regime (LIMIT_EXACT) at both mu.
     """
     out = []
     for ds in datasets:
@@ -923,10 +928,11 @@ def friction_limit(datasets: list[xr.Dataset]) -> list[dict]:
         if partner is None:
             continue
         chi2, dof, p = chi2_agreement([partner, ds], case.N, halo=case.N)
-        diff = np.abs(ds.G.values - partner.G.values) / np.hypot(ds.G_err.values, partner.G_err.values)
+        with np.errstate(divide="ignore", invalid="ignore"):   # forced-zero grains and the grid's gaps
+            diff = np.abs(ds.G.values - partner.G.values) / np.hypot(ds.G_err.values, partner.G_err.values)
         diff = np.where(np.isfinite(diff), diff, 0.0)
         i, j = np.unravel_index(int(np.argmax(diff)), diff.shape)
-        regime = "pressure" if case.p2 > 0 else "p2 = 0"
+        regime = _regime(case)
         tiny = Case.build(**LIMIT_EXACT[regime])
         exact = {f"{mu:g}": exact_response(tiny.packing, tiny.loads, "centroid", mu=mu)["G"][
             tiny.packing.layer_of == 1].round(4).tolist() for mu in (0.0, case.mu)}
