@@ -329,14 +329,17 @@ def test_a_sweep_moves_each_group_at_its_rate_with_the_flow_and_setups_keep_them
     chords = prepare(case, "hitandrun", {"rates": WALL_RATES, "flow": NO_FLOW}).directions
     assert chords.groups()[1][3] == 8 * d.n_strip and chords.groups()[1][2] == -(-d.n_v // 2)
     assert prepare(case, "hitandrun", {"rates": ONCE_EACH_RATES}).directions.groups()[1][3] == d.n_strip
-    # friction: the reaction exchanges and their wall rate at p2 = 0 only; strips 4x under pressure
-    pressure = prepare(Case.build(3, 1.0, 1.0, 3.0, mu=0.3), "hitandrun").directions
+    # friction: the reaction exchanges and their wall rate, without flow, at p2 = 0 only; under
+    # pressure the frictionless flow and rates, or the strips 4x where the flow is turned off
+    pressure_case = Case.build(3, 1.0, 1.0, 3.0, mu=0.3)
+    pressure = prepare(pressure_case, "hitandrun").directions
     no_top_case = Case.build(3, 2.0, 0.0, 1.0, mu=0.3)
     no_top = prepare(no_top_case, "hitandrun").directions
-    assert pressure.rates == FRICTION_PRESSURE_RATES and no_top.rates == FRICTION_RATES
-    assert pressure.n_strip > 0 and pressure.groups()[1][3] == 4 * pressure.n_strip
+    assert pressure.rates == FLOW_RATES and no_top.rates == FRICTION_RATES
+    assert pressure.flow == WALL_FLOW and pressure.frame_scales == FLOW_FRAME_SCALES and no_top.flow == NO_FLOW
+    chords_only = prepare(pressure_case, "hitandrun", {"flow": NO_FLOW}).directions
+    assert chords_only.rates == FRICTION_PRESSURE_RATES and chords_only.groups()[1][3] == 4 * chords_only.n_strip > 0
     assert no_top.n_strip > prepare(no_top_case, "hitandrun", {"with_exchange_modes": False}).directions.n_strip
-    assert pressure.flow == no_top.flow == NO_FLOW
     # a stored setup keeps its rates, flow and frame; one of another format version is refused
     save_setup(setup, tmp_path / "setup.npz")
     assert load_setup(case, tmp_path / "setup.npz").directions.rates == FLOW_RATES
