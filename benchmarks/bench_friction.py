@@ -24,15 +24,7 @@ from _record import write_record
 
 from hexresponse.case import Case
 from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import (
-    FLOW_RATES,
-    FRICTION_PRESSURE_RATES,
-    FRICTION_RATES,
-    NO_FLOW,
-    ONCE_EACH_RATES,
-    WALL_FLOW,
-)
+from hexresponse.samplers import directions, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -64,17 +56,19 @@ def main() -> int:
     print(f"N = {args.N}, {args.chains} chains x {args.sweeps} sweeps, dispersed starts")
     print(f"{'regime':<9} {'mu':>4} {'directions':<24} {'setup s':>7} {'us/sweep':>8} {'R-hat max':>9} "
           f"{'ESS min':>8} {'FOM':>8}")
-    before = {"with_exchange_modes": False, "rates": ONCE_EACH_RATES, "flow": NO_FLOW}
-    wall_4x = FRICTION_RATES[:3] + (4.0,) + FRICTION_RATES[4:]
+    still = {"flow": directions.NO_FLOW}
+    before = {"with_exchange_modes": False, "rates": directions.ONCE_EACH_RATES, **still}
+    wall_4x = directions.FRICTION_RATES[:3] + (4.0,) + directions.FRICTION_RATES[4:]
+    flowing = {"with_exchange_modes": False, "rates": directions.FLOW_RATES, "flow": directions.WALL_FLOW}
     table = []
     for regime in args.regimes:
         p1, p2, F = REGIMES[regime]
         rows = [(0.0, "frictionless", {})]
         rows += [(mu, label, opts) for mu in (0.3, 1.0) for label, opts in
-                 (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": FRICTION_RATES, "flow": NO_FLOW}),
-                  ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x, "flow": NO_FLOW}),
-                  ("no exchanges, flow", {"with_exchange_modes": False, "rates": FLOW_RATES, "flow": WALL_FLOW}),
-                  ("no exchanges, strips 4x", {**before, "rates": FRICTION_PRESSURE_RATES}),
+                 (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": directions.FRICTION_RATES, **still}),
+                  ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x, **still}),
+                  ("no exchanges, flow", flowing),
+                  ("no exchanges, strips 4x", {**before, "rates": directions.FRICTION_PRESSURE_RATES}),
                   ("no exchanges", before), ("local only", {**before, "with_global_modes": False}))]
         for mu, label, opts in rows:
             m = _measure(Case.build(args.N, p1, p2, F, mu=mu), opts, args.sweeps, args.chains)
