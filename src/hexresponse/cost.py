@@ -49,7 +49,7 @@ SETUP_SECONDS = {"metropolis": (0.7, 1.0e-6, 2.0), "hitandrun": (2.0, 7e-4, 2.7)
 # variables per contact, three rows per grain, and the hull's LP); rough, from N = 10 and 20
 FRICTION_FACTORS = (2.0, 2.0, 10.0)
 # friction's flow against the frictionless one: twice the forces, each reflecting about twice as
-# often (under pressure, N = 10 and 20: benchmarks/records/friction_moves*.json)
+# often (rounded up from N = 20 under pressure: benchmarks/records/friction_moves_N20.json)
 FRICTION_FLOW_FACTOR = 4.0
 
 

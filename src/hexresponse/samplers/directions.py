@@ -528,10 +528,10 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
 
 def frictional_flow(p2: float) -> tuple[float, float]:
     """The frictional set's default billiard flow: the frictionless one (WALL_FLOW) under pressure,
-    where it carries the wall mode as without friction (benchmarks/bench_friction.py, 3x the worst
-    grain's ESS per CPU second at N = 10 and 20); none at p2 = 0, where the slow modes are the
-    reaction trade, which the exchanges move, and the top row's load split, which no linear move
-    mixes (docs/statistics.md)."""
+    where it carries the wall mode as without friction (2.2x and 6.2x the worst grain's ESS per CPU
+    second at N = 20, mu = 0.3 and 1: benchmarks/records/friction_moves_N20.json); none at
+    p2 = 0, where the slow modes are the reaction trade, which the exchanges move, and the top
+    row's load split, which no linear move mixes (docs/statistics.md)."""
     return WALL_FLOW if p2 > 0 else NO_FLOW
 
 
