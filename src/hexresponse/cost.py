@@ -53,10 +53,16 @@ FRICTION_FACTORS = (2.0, 2.0, 10.0)
 FRICTION_FLOW_FACTOR = 4.0
 
 
+def frictional_flows(p2: float) -> bool:
+    """Whether frictional hit-and-run flows: under pressure only (`samplers.directions.frictional_flow`
+    takes its flow from this; docs/performance.md, friction)."""
+    return p2 > 0
+
+
 def flows(case: Case, sampler: str) -> bool:
     """Whether the chains of `case` end each sweep with the billiard flow: hit-and-run without
-    friction, and with friction under pressure (`samplers.directions.frictional_flow`)."""
-    return sampler == "hitandrun" and (not case.mu or case.p2 > 0)
+    friction, and with friction where `frictional_flows`."""
+    return sampler == "hitandrun" and (not case.mu or frictional_flows(case.p2))
 
 
 def n_grains(N: int, P: int) -> int:

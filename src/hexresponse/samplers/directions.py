@@ -34,6 +34,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
+from ..cost import frictional_flows
 from ..feasibility import Hull, analyse
 from ..forces import ForceSystem
 from .base import SamplerInvariantError
@@ -531,8 +532,9 @@ def frictional_flow(p2: float) -> tuple[float, float]:
     where it carries the wall mode as without friction (2.2x and 6.2x the worst grain's ESS per CPU
     second at N = 20, mu = 0.3 and 1: benchmarks/records/friction_moves_N20.json); none at
     p2 = 0, where the slow modes are the reaction trade, which the exchanges move, and the top
-    row's load split, which no linear move mixes (docs/statistics.md)."""
-    return WALL_FLOW if p2 > 0 else NO_FLOW
+    row's load split, which no linear move mixes (docs/statistics.md). The rule is
+    `cost.frictional_flows`, which the cost model reads too."""
+    return WALL_FLOW if frictional_flows(p2) else NO_FLOW
 
 
 def _normal_tangential_basis(system, pos: np.ndarray) -> sp.csr_matrix:
