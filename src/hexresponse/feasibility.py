@@ -410,14 +410,14 @@ def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
                       sp.csc_matrix(np.ones((k, 1)))])
     bounds = [(0, None) if p else (0, 0) for p in positive] + [(0, scale)]
     res = _lp(c, A_eq, b, bounds, A_ub=A_ub, b_ub=np.zeros(k))
-    interior = np.clip(res.x[:n], 0, None) if res.status == 0 else None
+    interior = np.clip(res.x[:n], 0, None) if res.status == 0 else certified
     margin = float(res.x[-1]) if res.status == 0 and k else 0.0
     if k and not margin > tol * scale:
         # Some forces can be positive only far below the loads (with friction above tan 30 degrees
         # at p2 = 0, the load the top row carries sideways decays geometrically, to a few 1e-8 of
         # the loads at N = 20), below HiGHS's feasibility tolerance (1e-7): the centre's smallest
         # force comes out 0. Halfway to the first LP's state keeps every one of them positive.
-        interior = certified if interior is None else 0.5 * (interior + certified)
+        interior = 0.5 * (interior + certified)   # certified itself where the centre LP failed
         margin = float(interior[positive].min())
         if not margin > 0:
             raise InfeasibleCase(f"{describe_case(system)} is infeasible: its polytope has no interior")
