@@ -367,17 +367,27 @@ def _frame_and_state(case):
     return setup, pos, fr, d.frame_row_scale()[:, None] * D
 
 
-def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velocity_is_reversed():
-    from hexresponse.samplers.billiard import _flow
+def _kernel(name, fr):
+    """The flow kernel `name` over the frame fr, as f(f, u, w, time) -> reflections."""
+    from hexresponse.samplers.billiard import _flow, _gram_flow, gram
+    if name == "flow":
+        return lambda f, u, w, time: _flow(f, fr, u, w, time, NO_STOP)
+    G = gram(fr)
+    return lambda f, u, w, time: _gram_flow(f, fr, G, u, w, time, NO_STOP)
+
+
+@pytest.mark.parametrize("kernel", ["flow", "gram_flow"])
+def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velocity_is_reversed(kernel):
     case = Case.build(6, 1.0, 1.0, 3.0)
     setup, pos, fr, D = _frame_and_state(case)
+    flow = _kernel(kernel, fr)
     A = case.system.A[:, pos]
     f = setup.hull.interior[pos].copy()
     start = f.copy()
     u = np.random.default_rng(3).standard_normal(D.shape[0])
     w = D.T @ u
     speed = np.linalg.norm(u)
-    reflections = _flow(f, fr, u, w, 1.0, NO_STOP)
+    reflections = flow(f, u, w, 1.0)
     assert reflections > 50
     assert f.min() >= -1e-12 and np.abs(A @ f - case.system.b).max() < 1e-9
     # reflections are orthogonal in c (|u| kept) and w stays D^T u
@@ -387,8 +397,23 @@ def test_the_billiard_flow_reflects_off_each_contact_and_runs_back_when_its_velo
     # the flow is time-reversible: with -u it retraces its path back to the start
     u *= -1
     w *= -1
-    assert _flow(f, fr, u, w, 1.0, NO_STOP) == reflections
+    assert flow(f, u, w, 1.0) == reflections
     assert np.allclose(f, start, atol=1e-8)
+
+
+def test_the_gram_holds_the_frames_dot_products():
+    """G[:, k] is how w = D^T u moves when u moves along D[:, k]; its diagonal, |D[:, k]|^2."""
+    from hexresponse.samplers.billiard import gram
+    _, _, fr, D = _frame_and_state(Case.build(5, 1.0, 1.0, 3.0))
+    G = gram(fr)
+    dense = np.zeros((D.shape[1], D.shape[1]))
+    for k in range(D.shape[1]):
+        rows = G.col_row[G.col_ptr[k]:G.col_ptr[k + 1]]
+        assert np.all(np.diff(rows) > 0)  # each variable once, in order
+        dense[rows, k] = G.col_value[G.col_ptr[k]:G.col_ptr[k + 1]]
+    assert np.allclose(dense, D.T @ D, atol=1e-12)
+    assert np.allclose(G.diagonal, np.diag(D.T @ D), rtol=1e-12)
+    assert gram(fr, max_entries=G.col_ptr[-1] - 1) is None
 
 
 def _plain_flow(f, fr, u, w, time, stop):
@@ -434,20 +459,45 @@ def test_the_blocked_search_of_the_flow_hits_the_same_contacts_as_a_plain_scan()
     assert all(np.array_equal(a, b) for a, b in zip(states[0], states[1]))
 
 
-@pytest.mark.parametrize("wall,N,P,p1,p2,F", [("rigid", 2, 5, 1.0, 1.0, 3.0), ("piston", 3, 5, 1.0, 1.0, 1.0),
-                                              ("rigid", 3, 7, 1.0, 0.0, 3.0), ("piston", 3, 7, 2.0, 0.0, 1.0)])
-def test_the_billiard_flow_alone_samples_the_exact_centroid(wall, N, P, p1, p2, F):
+def test_the_lazy_gram_flow_hits_the_same_contacts_as_a_plain_scan():
+    """`_gram_flow` moves each force only when its velocity changes and keeps the hitting times
+    in blocks; over more than 100 reflections, several blocks (the last one partial) and several
+    runs it must make the same reflections as a scan of every contact's hitting time, and end
+    on the same forces up to rounding (the two add the same steps in a different order)."""
+    from hexresponse.samplers.billiard import HIT_BLOCK
+    case = Case.build(12, 1.0, 1.0, 5.0)
+    setup, pos, fr, D = _frame_and_state(case)
+    assert len(pos) > 3 * HIT_BLOCK and len(pos) % HIT_BLOCK
+    flow = _kernel("gram_flow", fr)
+    u = np.random.default_rng(5).standard_normal(D.shape[0])
+    lazy, plain = [(setup.hull.interior[pos].copy(), u.copy(), D.T @ u) for _ in range(2)]
+    for _ in range(3):
+        reflections = flow(*lazy, 0.5), _plain_flow(plain[0], fr, plain[1], plain[2], 0.5, NO_STOP)
+        assert reflections[0] == reflections[1] > 100
+        for a, b in zip(lazy, plain):
+            assert np.allclose(a, b, rtol=1e-9, atol=1e-9 * np.abs(b).max())
+
+
+@pytest.mark.parametrize("wall,N,P,p1,p2,F,with_gram", [
+    ("rigid", 2, 5, 1.0, 1.0, 3.0, True), ("piston", 3, 5, 1.0, 1.0, 1.0, True),
+    ("rigid", 3, 7, 1.0, 0.0, 3.0, True), ("piston", 3, 7, 2.0, 0.0, 1.0, True),
+    ("piston", 3, 5, 1.0, 1.0, 1.0, False), ("rigid", 3, 7, 1.0, 0.0, 3.0, False)])
+def test_the_billiard_flow_alone_samples_the_exact_centroid(wall, N, P, p1, p2, F, with_gram, monkeypatch):
     """With every chord rate 0 only the flow moves the forces: it must keep the uniform measure
-    by itself (|z| <= 4 against the exact centroid), with and without pressure, both walls."""
+    by itself (|z| <= 4 against the exact centroid), with and without pressure, both walls, and
+    with the frame's Gram matrix (the default) or without (above `GRAM_LIMIT_MB`)."""
     import dataclasses
 
-    from hexresponse.samplers import prepare
+    from hexresponse.samplers import hitandrun, prepare
     from hexresponse.samplers.setups import Setup
+    if not with_gram:
+        monkeypatch.setattr(hitandrun, "GRAM_LIMIT_MB", 0.0)
     case = Case.build(N, p1, p2, F, P=P, right_wall=wall)
     setup = prepare(case, "hitandrun")
     flow_only = Setup(setup.hull, dataclasses.replace(setup.directions, rates=(0.0,) * 5, flow=(0.3, 0.9)))
     results = [run_chain(case, "hitandrun", 8000, 800, 64, 17, c, setup=flow_only) for c in range(4)]
     assert results[0].extra["flow_reflections"] > 8000
+    assert (results[0].extra["flow_gram_entries"] > 0) == with_gram
     s = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),
                   results[0].batch_size)
     W_exact = exact_response(case.packing, case.loads)["W"]

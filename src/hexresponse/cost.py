@@ -9,8 +9,9 @@ N = 2000 case is judged in microseconds. The forms follow what the jobs hold and
   contact, each along two lines to the floor and three rows: about n/4 modes of 2N + 5P
   entries; its setup finds ~3N dense boundary modes by block inverse iteration with one sparse factor;
 - a Metropolis sweep updates every q of the triangle below the load, each over its cone;
-- a hit-and-run sweep ends with a billiard flow whose reflections each pass over every force
-  (without friction, and with friction under pressure).
+- a hit-and-run sweep ends with a billiard flow (without friction, and with friction under
+  pressure) whose reflections each update a column of the frame's Gram matrix, which the chain
+  holds up to a limit, or pass over every force above it.
 The coefficients were measured on the development machine (benchmarks/bench_scale.py;
 docs/performance.md, "The cost model against measurement") and are rounded up: an estimate
 is a budget.
@@ -31,6 +32,14 @@ SPARSE_BYTES_PER_ENTRY = 20.0    # value, column index and the scipy copies made
 # for a pilot, against 1362 estimated for its system and directions (benchmarks/records/slurm_slice.json).
 KERNEL_BYTES_PER_ENTRY = 16.0
 FRAME_BYTES_PER_ENTRY = 60.0
+# A flowing chain also holds its frame's Gram matrix D^T D, which makes a reflection cost a
+# column of it rather than a pass over every force (`samplers.billiard._gram_flow`), up to
+# GRAM_LIMIT_MB; above it the chain flows without. Its columns hold ~GRAM_COLUMN(N) non-zeros
+# (990, 1857 and 4910 measured at N = 20, 40 and 80 under pressure), each an int32 and a float64:
+# 2.3 GB at N = 80, for a flow 4.5x faster there.
+GRAM_BYTES_PER_ENTRY = 12
+GRAM_LIMIT_MB = 4096.0
+GRAM_COLUMN = (300.0, 10.6, 1.4)
 # The coefficients below are budgets: fitted to the measurements of benchmarks/bench_scale.py
 # (benchmarks/records/scale.json, which sets each estimate beside what it measures) and rounded up.
 # CPU seconds per sweep, a + b N^c: metropolis updates ~N^2/4 q's, each over its cone; hit-and-run's
@@ -41,6 +50,11 @@ SWEEP_SECONDS = {"metropolis": (1.2e-4, 1.4e-9, 3.6), "hitandrun": (1e-3, 3.6e-7
 # reflects ~N times as often (`billiard.reflection_rate`) over half as many forces, so ~N^5
 FLOW_SWEEP_SECONDS = (0.0, 1.1e-8, 4.0)
 FLOW_SWEEP_SECONDS_P2_ZERO = (0.0, 2.0e-9, 5.0)
+# with the Gram matrix a reflection costs a column of it, ~N^1.4, not a pass over ~N^2 forces
+# (measured: 0.54, 5.0 and 41.5 ms per sweep at N = 20, 40 and 80 under pressure; 1.0 and 17.6
+# at N = 20 and 40 at p2 = 0)
+GRAM_FLOW_SWEEP_SECONDS = (0.0, 6.0e-8, 3.1)
+GRAM_FLOW_SWEEP_SECONDS_P2_ZERO = (0.0, 5.5e-9, 4.1)
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
 # its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
 # ~3N vectors)
@@ -67,6 +81,14 @@ def flows(case: Case, sampler: str) -> bool:
 
 def n_grains(N: int, P: int) -> int:
     return (N + 1) * P - (N + 1) // 2
+
+
+def gram_mb(case: Case) -> float:
+    """The estimated memory of the Gram matrix of a flowing hit-and-run chain's frame (its
+    chain holds it up to GRAM_LIMIT_MB)."""
+    friction = FRICTION_FACTORS[0] if case.mu else 1.0
+    entries = friction ** 2 * 3 * n_grains(case.N, case.P) * _power_law(GRAM_COLUMN, case.N)
+    return entries * GRAM_BYTES_PER_ENTRY / 2 ** 20
 
 
 def machine_memory_mb() -> float:
@@ -127,11 +149,16 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     if sampler == "hitandrun":
         per_entry = KERNEL_BYTES_PER_ENTRY + (FRAME_BYTES_PER_ENTRY if flows(case, sampler) else 0.0)
         chain_mb += friction[0] * v_entries * per_entry * mb
+        if flows(case, sampler):
+            chain_mb += min(gram_mb(case), GRAM_LIMIT_MB)
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
     if flows(case, sampler):
-        flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
+        if gram_mb(case) <= GRAM_LIMIT_MB:
+            flow = GRAM_FLOW_SWEEP_SECONDS if case.p2 > 0 else GRAM_FLOW_SWEEP_SECONDS_P2_ZERO
+        else:
+            flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
         factor = FRICTION_FLOW_FACTOR if case.mu else 1.0
         sweep_seconds += factor * _power_law(flow, N) * (P / (2 * N + 1)) ** 2
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,

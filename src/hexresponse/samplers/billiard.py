@@ -45,6 +45,11 @@ import scipy.sparse as sp
 REFLECTIONS_PER_CONTACT = 0.45
 REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
 SCAN_COST = 0.3
+# With the frame's Gram matrix (`gram`) a reflection instead updates each force of G's column at
+# the contact, once: GRAM_ENTRY_COST per non-zero puts the two kernels' work per reflection in the
+# ratio of their measured times (0.53 at N = 80 and 0.72 at N = 40 under pressure;
+# benchmarks/bench_flow.py).
+GRAM_ENTRY_COST = 0.6
 SCAN_BLOCK = 256  # contacts per block of the search for the next contact to reach zero
 
 
@@ -104,13 +109,14 @@ def reflection_rate(p2: float, N: int) -> float:
     return REFLECTIONS_PER_CONTACT if p2 > 0 else REFLECTIONS_PER_CONTACT_PER_LAYER * N
 
 
-def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT) -> int:
+def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT, gram: Gram | None = None) -> int:
     """The flow's expected work per sweep, in chord updates: the refresh's D^T u, and the
-    reflections' passes over every variable at `rate` reflections per contact per unit time
-    (`reflection_rate`)."""
+    reflections at `rate` per contact per unit time (`reflection_rate`), each a pass over
+    every variable, or with the `gram` one over a column of it."""
     n_vars = fr.col_ptr.shape[0] - 1
     reflections = rate * n_vars * flow_time
-    return int(fr.row_var.shape[0] + SCAN_COST * reflections * n_vars)
+    per_reflection = SCAN_COST * n_vars if gram is None else GRAM_ENTRY_COST * gram.col_row.shape[0] / n_vars
+    return int(fr.row_var.shape[0] + reflections * per_reflection)
 
 
 @numba.njit(cache=True)
@@ -176,4 +182,161 @@ def _flow(f, fr, u, w, time, stop):
             u[i] -= du
             for q in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
                 w[fr.row_var[q]] -= du * fr.row_value[q]
+    return reflections
+
+
+class Gram(NamedTuple):
+    """G = D^T D (n_vars, n_vars) of a frame D, by columns. A reflection off contact k changes u by
+    a multiple of D[:, k], so w = D^T u by the same multiple of G[:, k]: one pass over the
+    variables of the rows through k, each once, where D^T of the change visits each as often as
+    its rows cross them."""
+
+    col_ptr: np.ndarray   # (n_vars + 1,) int64
+    col_row: np.ndarray   # (nnz,) int32, the variable of each non-zero
+    col_value: np.ndarray  # (nnz,) float64
+    diagonal: np.ndarray  # (n_vars,) float64, |D[:, k]|^2
+
+
+@numba.njit(cache=True)
+def _gram_pattern(fr):
+    """(n_vars + 1,) int64 column pointers of D^T D: column k holds every variable of every frame row
+    through k."""
+    n_vars = fr.col_ptr.shape[0] - 1
+    mark = np.full(n_vars, -1, np.int64)
+    ptr = np.zeros(n_vars + 1, np.int64)
+    for k in range(n_vars):
+        count = 0
+        for p in range(fr.col_ptr[k], fr.col_ptr[k + 1]):
+            i = fr.col_row[p]
+            for q in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
+                v = fr.row_var[q]
+                if mark[v] != k:
+                    mark[v] = k
+                    count += 1
+        ptr[k + 1] = ptr[k] + count
+    return ptr
+
+
+@numba.njit(cache=True)
+def _gram_fill(fr, ptr):
+    n_vars = fr.col_ptr.shape[0] - 1
+    rows = np.empty(ptr[-1], np.int32)
+    values = np.empty(ptr[-1], np.float64)
+    diagonal = np.zeros(n_vars)
+    slot = np.full(n_vars, -1, np.int64)
+    for k in range(n_vars):
+        end = ptr[k]
+        for p in range(fr.col_ptr[k], fr.col_ptr[k + 1]):
+            i = fr.col_row[p]
+            a = fr.col_value[p]
+            diagonal[k] += a * a
+            for q in range(fr.row_ptr[i], fr.row_ptr[i + 1]):
+                v = fr.row_var[q]
+                if slot[v] < ptr[k]:
+                    slot[v] = end
+                    rows[end] = v
+                    values[end] = 0.0
+                    end += 1
+                values[slot[v]] += a * fr.row_value[q]
+        # in order of the variables, so a reflection walks the forces forwards
+        order = np.argsort(rows[ptr[k]:end])
+        rows[ptr[k]:end] = rows[ptr[k]:end][order]
+        values[ptr[k]:end] = values[ptr[k]:end][order]
+    return rows, values, diagonal
+
+
+def gram(fr: Frame, max_entries: float = np.inf) -> Gram | None:
+    """D^T D of the frame `fr`, by columns (`Gram`); None if it has more than `max_entries`
+    non-zeros (counted first, in a pass that allocates nothing of that size)."""
+    ptr = _gram_pattern(fr)
+    if ptr[-1] > max_entries:
+        return None
+    rows, values, diagonal = _gram_fill(fr, ptr)
+    return Gram(ptr, rows, values, diagonal)
+
+
+HIT_BLOCK = 64  # contacts per block of the hitting times' block minima
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _hit_time(now, f, w):
+    """When a force f moving at w from time `now` reaches zero (inf if it does not). Without a
+    branch: the sign of w is a coin flip, which a branch would mispredict half the time."""
+    t = now - max(f, 0.0) / w
+    return t if w < 0.0 else np.inf
+
+
+@numba.njit(cache=True)
+def _block_minimum(hit, b):
+    start = b * HIT_BLOCK
+    end = min(start + HIT_BLOCK, hit.shape[0])
+    low = np.inf
+    for k in range(start, end):
+        if hit[k] < low:
+            low = hit[k]
+    return low
+
+
+@numba.njit(cache=True, nogil=True, error_model="numpy")
+def _gram_flow(f, fr, gram, u, w, time, stop):
+    """`_flow` with every force moved lazily: force k is f[k] at its own time since[k], and
+    only the forces whose velocity a reflection changes (column k_hit of `gram`) are brought to
+    the reflection's time. Hitting times are kept per force, with block minima, so a reflection
+    costs the column's length, not a pass over every force."""
+    n_vars = f.shape[0]
+    n_blocks = (n_vars + HIT_BLOCK - 1) // HIT_BLOCK
+    since = np.zeros(n_vars)
+    hit = np.empty(n_vars)
+    for k in range(n_vars):
+        hit[k] = _hit_time(0.0, f[k], w[k])
+    block_low = np.empty(n_blocks)
+    for b in range(n_blocks):
+        block_low[b] = _block_minimum(hit, b)
+    stale = np.zeros(n_blocks, np.uint8)
+    stale_blocks = np.empty(n_blocks, np.int64)
+    now = 0.0
+    reflections = 0
+    while not stop[0]:
+        b_hit = 0
+        for b in range(1, n_blocks):
+            if block_low[b] < block_low[b_hit]:
+                b_hit = b
+        t_hit = block_low[b_hit]
+        if t_hit >= time:
+            now = time
+            break
+        k_hit = b_hit * HIT_BLOCK
+        end = min(k_hit + HIT_BLOCK, n_vars)
+        while k_hit < end and hit[k_hit] != t_hit:
+            k_hit += 1
+        if k_hit == end:
+            raise RuntimeError("a block's minimum hitting time is none of its own")
+        now = t_hit
+        reflections += 1
+        scale = 2.0 * w[k_hit] / gram.diagonal[k_hit]
+        for p in range(fr.col_ptr[k_hit], fr.col_ptr[k_hit + 1]):
+            u[fr.col_row[p]] -= scale * fr.col_value[p]
+        n_stale = 0
+        for p in range(gram.col_ptr[k_hit], gram.col_ptr[k_hit + 1]):
+            q = gram.col_row[p]
+            f[q] += w[q] * (now - since[q])
+            since[q] = now
+            w[q] -= scale * gram.col_value[p]
+            if q == k_hit:
+                f[q] = 0.0
+            before = hit[q]
+            hit[q] = _hit_time(now, f[q], w[q])
+            b = q // HIT_BLOCK
+            if hit[q] < block_low[b]:
+                block_low[b] = hit[q]
+            elif before == block_low[b] and hit[q] > before and not stale[b]:
+                stale[b] = 1
+                stale_blocks[n_stale] = b
+                n_stale += 1
+        for s in range(n_stale):
+            b = stale_blocks[s]
+            stale[b] = 0
+            block_low[b] = _block_minimum(hit, b)
+    for k in range(n_vars):
+        f[k] += w[k] * (now - since[k])
     return reflections

@@ -18,8 +18,9 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from ..case import Case
+from ..cost import GRAM_BYTES_PER_ENTRY, GRAM_LIMIT_MB
 from .base import BALANCE_TOLERANCE, accumulate_frozen, balance_scale
-from .billiard import _flow, _refresh, chord_widths, flow_work, frame, reflection_rate, width_scale
+from .billiard import _flow, _gram_flow, _refresh, chord_widths, flow_work, frame, gram, reflection_rate, width_scale
 from .directions import DirectionSet
 
 
@@ -71,10 +72,11 @@ def _chord_move(d, f, moves):
 # numba's cache checks this file only: a change to the billiard's kernels, which this one calls,
 # is compiled in only when this file changes too (or its __pycache__ is cleared).
 @numba.njit(cache=True, nogil=True)
-def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow, stop):
+def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, counts, flow, gram, stop):
     """n_sweeps sweeps of f (n_reduced,) in place. counts (3,): [moves with a chord, moves without,
     reflections]. flow: None, or (frame, u (n_rows,), w (n_reduced,), time, persistence) for a
-    billiard run after each sweep's chord moves (None is compiled out).
+    billiard run after each sweep's chord moves; gram: the frame's `billiard.Gram`, which makes
+    the run `_gram_flow`, or None for `_flow` (either None is compiled out).
     If batch_size > 0, W of sweep s is added to batch_sum[s // batch_size] (rows, n_grains) and
     W^2 to sum_sq (n_grains,). Returns early once stop[0] (a (1,) uint8 flag) is set."""
     group_start, group_moves = moves.group_start, moves.group_moves
@@ -95,7 +97,10 @@ def _run_sweeps(n_sweeps, batch_size, f, moves, load_map, batch_sum, sum_sq, cou
         if flow is not None:
             fr, u, w, time, persistence = flow
             _refresh(fr, u, w, persistence)
-            counts[2] += _flow(f, fr, u, w, time, stop)
+            if gram is None:
+                counts[2] += _flow(f, fr, u, w, time, stop)
+            else:
+                counts[2] += _gram_flow(f, fr, gram, u, w, time, stop)
         if batch_size > 0:
             b = sweep // batch_size
             for g in range(n_grains):
@@ -157,6 +162,7 @@ class HitAndRunEngine:
         mean_nnz = [nnz[a:b].mean() if b > a else 0.0 for a, b in zip(group_start, group_start[1:])]
         self.work_per_sweep = int(group_moves @ mean_nnz) + self.W_map.nnz
         self.flow = None
+        self.gram = None
         # the first velocity is a full draw (persistence 0), made once the kernel's RNG is seeded
         self._velocity_drawn = False
         flow_time, persistence = directions.flow
@@ -176,8 +182,10 @@ class HitAndRunEngine:
                        len(self.f), lengths * scale if scale.min() < 1.0 else lengths)
             self.flow = (fr, np.zeros(directions.frame_rows), np.zeros(len(self.f)), float(flow_time),
                          float(persistence))
+            # past cost.GRAM_LIMIT_MB the chain flows without it (`billiard._flow`)
+            self.gram = gram(fr, GRAM_LIMIT_MB * 2 ** 20 / GRAM_BYTES_PER_ENTRY)
             slowed = p2_zero_frame_scale(case) if case.p2 == 0 else 1.0   # reflections follow the speed
-            self.work_per_sweep += flow_work(fr, flow_time, slowed * reflection_rate(case.p2, case.N))
+            self.work_per_sweep += flow_work(fr, flow_time, slowed * reflection_rate(case.p2, case.N), self.gram)
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.directions.n_directions == 0:
@@ -187,7 +195,7 @@ class HitAndRunEngine:
             _refresh(*self.flow[:3], 0.0)
             self._velocity_drawn = True
         _run_sweeps(n_sweeps, batch_size, self.f, self.moves, self.load_map, batch_sum, sum_sq, self.counts,
-                    self.flow, self.stop)
+                    self.flow, self.gram, self.stop)
         residual = self.A @ self.f - self.b
         drift = float(np.abs(residual).max())
         self.max_drift = max(self.max_drift, drift)
@@ -216,4 +224,5 @@ class HitAndRunEngine:
                 "n_strip_modes": d.n_strip, "n_complement_modes": d.n_boundary,
                 "flow_time": float(d.flow[0]), "flow_persistence": float(d.flow[1]),
                 "flow_frame_scales": [float(x) for x in d.frame_scales],
-                "flow_reflections": int(self.counts[2])}
+                "flow_reflections": int(self.counts[2]),
+                "flow_gram_entries": 0 if self.gram is None else int(self.gram.col_ptr[-1])}
