@@ -1,14 +1,16 @@
-"""Billiard flow kernel benchmark: today's `billiard._flow` against the one of an earlier commit,
-side by side in one run, from the same forces and velocities.
+"""Billiard flow kernel benchmark: the flow of an earlier commit, today's `billiard._flow` and
+today's `billiard._gram_flow` (over the frame's Gram matrix, what a chain runs below
+cost.GRAM_LIMIT_MB), side by side in one run, from the same forces and velocities.
 
-Run by hand:  .venv/bin/python benchmarks/bench_flow.py [--against REV] [--N 20 30 40] [--runs 100]
+Run by hand:  .venv/bin/python benchmarks/bench_flow.py [--against REV] [--N 20 40 80] [--runs 20]
 Case: p1 = p2 = 1, F = 10, rigid wall, the default direction set and frame. A chain from the
-interior point burns in for 300 sweeps; from its state and velocity, each kernel makes `runs`
+interior point burns in for 50 sweeps; from its state and velocity, each kernel makes `runs`
 flow runs (a partial refresh, then one run of the default flow time), on the same kernel seed.
-The two kernels alternate, five times each, so machine noise hits both alike. Prints CPU
+The kernels alternate, five times each, so machine noise hits them alike. Prints CPU
 microseconds per run (each timing; the fastest counts, as noise can only slow a run), per
-reflection, the speed-up, and whether the two kernels ended on the same forces to the bit (they
-must, for a change that only makes the search for the next contact cheaper).
+reflection, the speed-up over the first kernel, and the largest difference of the final forces
+from the first kernel's, relative to the largest force: 0 where they agree to the bit (a change
+of the search only), rounding where the same steps are added in another order (the Gram flow).
 """
 from __future__ import annotations
 
@@ -25,8 +27,23 @@ from _revision import sampler_module
 from hexresponse.case import Case
 from hexresponse.samplers import prepare
 from hexresponse.samplers.base import seed_kernel_rng
-from hexresponse.samplers.billiard import _refresh
+from hexresponse.samplers.billiard import _gram_flow, _refresh, gram
 from hexresponse.samplers.hitandrun import HitAndRunEngine
+
+
+def _gram_runner(fr):
+    """`_runner` for today's Gram flow over the frame fr."""
+    G = gram(fr)
+    stop = np.zeros(1, np.uint8)
+
+    @numba.njit
+    def runs(f, fr, u, w, flow_time, persistence, n):
+        reflections = 0
+        for _ in range(n):
+            _refresh(fr, u, w, persistence)
+            reflections += _gram_flow(f, fr, G, u, w, flow_time, stop)
+        return reflections
+    return runs
 
 
 def _runner(flow_kernel):
@@ -65,15 +82,15 @@ def _time(runner, case, state, n_runs: int) -> tuple[float, int, np.ndarray]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--against", default="28c9fd5", help="the earlier commit (default: before the cheaper search)")
-    parser.add_argument("--N", type=int, nargs="+", default=[20, 30, 40])
-    parser.add_argument("--runs", type=int, default=100)
+    parser.add_argument("--against", default="707beff", help="the earlier commit (default: before the Gram flow)")
+    parser.add_argument("--N", type=int, nargs="+", default=[20, 40, 80])
+    parser.add_argument("--runs", type=int, default=20)
     args = parser.parse_args()
-    kernels = {f"flow at {args.against}": _runner(sampler_module("billiard", args.against)._flow),
-               "flow today": _runner(sampler_module("billiard", None)._flow)}
+    plain = {f"flow at {args.against}": _runner(sampler_module("billiard", args.against)._flow),
+             "flow today": _runner(sampler_module("billiard", None)._flow)}
     print(f"p1 = p2 = 1, F = 10, rigid; {args.runs} flow runs per timing, kernels interleaved 5 times")
     print(f"{'N':>3} {'forces':>7} {'kernel':<22} {'us/run (5 timings)':>34} {'refl/run':>8} {'us/refl':>8} "
-          f"{'same forces':>11} {'speed-up':>8}")
+          f"{'force diff':>10} {'speed-up':>8}")
     table = []
     for N in args.N:
         case = Case.build(N, 1.0, 1.0, 10.0)
@@ -81,8 +98,9 @@ def main() -> int:
         engine = HitAndRunEngine(case, setup, setup.hull.interior)
         seed_kernel_rng(case, 1, 0)
         n = case.packing.n_grains
-        engine.sweep(300, 0, np.zeros((1, n)), np.zeros(n))
+        engine.sweep(50, 0, np.zeros((1, n)), np.zeros(n))
         fr, u, w, flow_time, persistence = engine.flow
+        kernels = {**plain, "gram flow today": _gram_runner(fr)}
         state = (engine.f, fr, u, w, flow_time, persistence)
         for runner in kernels.values():
             _time(runner, case, state, 2)  # compile
@@ -97,15 +115,16 @@ def main() -> int:
             med = min(us)
             base = base or med
             reflections = runs[0][1] / args.runs
-            same = all(np.array_equal(f, base_f) for _, _, f in runs)
+            diff = max(float(np.abs(f - base_f).max()) for _, _, f in runs) / float(np.abs(base_f).max())
             print(f"{N:>3} {len(engine.f):>7} {name:<22} {', '.join(f'{x:.0f}' for x in us):>34} {reflections:>8.0f} "
-                  f"{med / reflections:>8.1f} {str(same):>11} {base / med:>7.2f}x")
-            table.append([N, len(engine.f), name, round(med), round(reflections), round(med / reflections, 1), same,
-                          round(base / med, 2)])
+                  f"{med / reflections:>8.1f} {diff:>10.1e} {base / med:>7.2f}x")
+            table.append([N, len(engine.f), name, round(med), round(reflections), round(med / reflections, 1),
+                          float(f"{diff:.1e}"), round(base / med, 2)])
     write_record("flow_kernel", ["N", "forces", "kernel", "us per run (fastest of 5)", "reflections per run",
-                                 "us per reflection", "same forces", "speed-up"], table,
-                 f"The billiard flow kernel against that of {args.against}, p1 = p2 = 1, F = 10, rigid, "
-                 f"{args.runs} flow runs per timing, kernels interleaved")
+                                 "us per reflection", "force difference", "speed-up"], table,
+                 f"The billiard flow kernels against that of {args.against}, p1 = p2 = 1, F = 10, rigid, "
+                 f"{args.runs} flow runs per timing, kernels interleaved; force difference: the largest from "
+                 f"the first kernel's final forces, over the largest force")
     return 0
 
 

@@ -19,6 +19,16 @@ Any frame of self-stresses will do, so the rows need not have length 1: a row's 
 fast its mode moves for the same |u|. The V rows are doubled and the strip rows tripled
 (`directions.FLOW_FRAME_SCALES`), which speeds the collective modes that limit the chains.
 
+What a reflection costs: u changes along the column D[:, k], so w = D^T u changes along the
+column k of the Gram matrix G = D^T D (`gram`), each variable of the rows through k once
+(`_gram_flow`). Every other force keeps its velocity, so it is left where it was, at its own
+time, and moved only when its velocity next changes or the run ends; each force's hitting time
+is kept, with block minima, so the next contact is found without a pass over every force.
+A reflection then costs G's column, ~N^1.4 variables, where the pass over every force and
+D^T of the change (`_flow`, which a chain runs where G would take more than
+cost.GRAM_LIMIT_MB) cost ~N^2: 3.8x less at N = 80 under pressure, the same reflections, the
+forces equal up to rounding (benchmarks/records/flow_kernel.json).
+
 Why it is exact: the flow for a fixed time keeps the volume of (c, u) and |u|, so it keeps the
 product of the uniform measure on the polytope and the standard normal in u. The velocity is
 refreshed partially before each run, u -> rho u + sqrt(1 - rho^2) xi (xi standard normal),
