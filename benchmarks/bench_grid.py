@@ -16,7 +16,8 @@ Then reads that run's convergence.csv and writes a record (default name: grid_<c
 With --against REV, the same grid runs twice, one run after the other: from fresh checkouts
 of REV and of HEAD (git worktrees under a temporary folder, each with its own numba cache, on
 this checkout's environment with the worktree's src first on PYTHONPATH), and the summary has
-a row for each (record default name: grid_<config stem>_against).
+a row for each (record default name: grid_<config stem>_against); --keep DIR keeps HEAD's results
+folder there (its analysis/findings.md is the findings page of that run).
 With --from-run, nothing runs: the record is that of a run already made from nothing into
 DIR (a results folder) at commit REV, which took M minutes of wall time by the clock of whoever
 ran it (for example `time make findings-friction` in a fresh clone, whose results go to
@@ -110,6 +111,8 @@ def _against(config_path: Path, args) -> int:
                 summary.append(row)
                 per_case += [[code, *r] for r in cases]
                 print(row, flush=True)
+                if args.keep and rev == "HEAD":
+                    shutil.move(str(results), str(args.keep))
             finally:
                 subprocess.run(["git", "-C", str(ROOT), "worktree", "remove", "--force", str(checkout)])
     write_record(args.name or f"grid_{config_path.stem}_against", SUMMARY_COLUMNS, summary,
@@ -131,7 +134,10 @@ def main() -> int:
     parser.add_argument("--from-run", type=Path, help="record this results folder of a run already made")
     parser.add_argument("--wall-min", type=float, help="with --from-run: the wall minutes that run took")
     parser.add_argument("--code", help="with --from-run: the commit that run was made at")
+    parser.add_argument("--keep", type=Path, help="with --against: move HEAD's results folder here (must not exist)")
     args = parser.parse_args()
+    if args.keep and args.keep.exists():
+        parser.error(f"--keep {args.keep} exists")
     config_path = Path(args.config)
     if args.against:
         return _against(config_path, args)
