@@ -229,6 +229,8 @@ def _gram_pattern(fr):
 
 @numba.njit(cache=True)
 def _gram_fill(fr, ptr):
+    """The rows (nnz,) int32, values (nnz,) and diagonal (n_vars,) of D^T D by columns, on the
+    column pointers `ptr` of `_gram_pattern`."""
     n_vars = fr.col_ptr.shape[0] - 1
     rows = np.empty(ptr[-1], np.int32)
     values = np.empty(ptr[-1], np.float64)
@@ -289,10 +291,12 @@ def _block_minimum(hit, b):
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _gram_flow(f, fr, gram, u, w, time, stop):
-    """`_flow` with every force moved lazily: force k is f[k] at its own time since[k], and
-    only the forces whose velocity a reflection changes (column k_hit of `gram`) are brought to
-    the reflection's time. Hitting times are kept per force, with block minima, so a reflection
-    costs the column's length, not a pass over every force."""
+    """`_flow` over the frame fr (`Frame`) and its Gram matrix (`Gram`): f (n_vars,) moves for
+    `time` with velocity w (n_vars,) = D^T u, u (n_rows,). Inside, force k is f[k] at its own time
+    since[k]; a reflection brings only the forces of its column of G, whose velocity it changes,
+    to its time. Hitting times are kept per force, with block minima, so a reflection costs the
+    column's length, not a pass over every force. Returns the number of reflections, early (the
+    state then off the chain) once stop[0] is set."""
     n_vars = f.shape[0]
     n_blocks = (n_vars + HIT_BLOCK - 1) // HIT_BLOCK
     since = np.zeros(n_vars)
