@@ -46,15 +46,15 @@ GRAM_COLUMN = (300.0, 10.6, 1.4)
 # V modes, ~n/4 of ~12N entries, make its chords ~N^3 in the limit
 SWEEP_SECONDS = {"metropolis": (1.2e-4, 1.4e-9, 3.6), "hitandrun": (1e-3, 3.6e-7, 2.7)}
 # frictionless hit-and-run adds its billiard flow: ~0.45 x 0.1 x 3n reflections per sweep under
-# pressure, each a pass over the ~3n forces and a local update, so ~N^4; at p2 = 0 a contact
-# reflects ~N times as often (`billiard.reflection_rate`) over half as many forces, so ~N^5
+# pressure; at p2 = 0 a contact reflects ~N times as often (`billiard.reflection_rate`) over half
+# as many forces. With the Gram matrix (below GRAM_LIMIT_MB) a reflection costs a column of it,
+# ~N^1.4, so ~N^3.4 a sweep under pressure in the limit and ~N^4.4 at p2 = 0 (the flow alone: 0.54,
+# 5.0 and 41.5 ms a sweep at N = 20, 40 and 80 under pressure); without, a pass over the ~3n
+# forces, so ~N^4 and ~N^5
+GRAM_FLOW_SWEEP_SECONDS = (0.0, 6.0e-8, 3.1)
+GRAM_FLOW_SWEEP_SECONDS_P2_ZERO = (0.0, 3.5e-9, 4.4)
 FLOW_SWEEP_SECONDS = (0.0, 1.1e-8, 4.0)
 FLOW_SWEEP_SECONDS_P2_ZERO = (0.0, 2.0e-9, 5.0)
-# with the Gram matrix a reflection costs a column of it, ~N^1.4, not a pass over ~N^2 forces
-# (measured: 0.54, 5.0 and 41.5 ms per sweep at N = 20, 40 and 80 under pressure; 1.0 and 17.6
-# at N = 20 and 40 at p2 = 0)
-GRAM_FLOW_SWEEP_SECONDS = (0.0, 6.0e-8, 3.1)
-GRAM_FLOW_SWEEP_SECONDS_P2_ZERO = (0.0, 5.5e-9, 4.1)
 # CPU seconds of the setup, a + b N^c: metropolis builds one state in q-coordinates; hit-and-run
 # its V modes (one small sparse solve per grain) and boundary modes (block inverse iteration on
 # ~3N vectors)
