@@ -44,15 +44,17 @@ cases:
   - {N: 60, p1: 2, p2: 0, F: 1}
   - {N: 80, p1: 2, p2: 0, F: 1}
   # under pressure the quick preset's max_work caps a chain at N = 60 and 80 far below the
-  # sweeps their pilots plan (up to 7400 per chain at N = 80, ~2.4e7 updates each), so these
-  # two may run longer
+  # sweeps their plans ask (up to 18600 per chain at N = 80 in the second round, ~9.3e6 updates
+  # each), so these two may run longer
   - {N: 60, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
   - {N: 80, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
   # Beyond one machine: N = 120 and 160 in both regimes, 8 chains each: every chain is a job,
   # so more chains share the effective samples a case needs and each job runs about half as long.
   # Their work caps allow ~10^4 sweeps per chain (the updates per sweep grow as ~N^3 at p2 = 0
-  # and ~N^4 under pressure). Hit-and-run's worst tau is ~18 sweeps under pressure up to N = 80,
-  # so a pilot of 512 sweeps (half burn-in) is ~14 tau of each; at N = 160 one is ~1 h.
+  # and ~N^4 under pressure, where the Gram matrix would not fit a chain's memory limit).
+  # Hit-and-run's worst tau under pressure is ~18 sweeps in chains of ~10^3 sweeps up to N = 80
+  # (~100-160 at N = 80 over the extended grid's longer chains), so a pilot of 512 sweeps (half
+  # burn-in) sees its fast modes; at N = 160 one is ~1 h.
   - {N: 120, p1: 2, p2: 0, F: 1, chains: 8, max_work: 1.0e+11}
   - {N: 160, p1: 2, p2: 0, F: 1, chains: 8, max_work: 1.0e+11}
   - {N: 120, p1: 1, p2: 1, F: 10, chains: 8, burn_in: 512, max_work: 1.2e+12}
