@@ -278,34 +278,42 @@ def _hit_time(now, f, w):
     return t if w < 0.0 else np.inf
 
 
+# Columns of the Gram flow's per-force state: a reflection reads and writes all four of a force
+# at once, so they sit side by side in one row (one cache line), not in four arrays
+_F, _W, _SINCE, _HIT = 0, 1, 2, 3
+
+
 @numba.njit(cache=True)
-def _block_minimum(hit, b):
+def _block_minimum(state, b):
+    """The earliest hitting time of block b of `state` (n_vars, 4)."""
     start = b * HIT_BLOCK
-    end = min(start + HIT_BLOCK, hit.shape[0])
+    end = min(start + HIT_BLOCK, state.shape[0])
     low = np.inf
     for k in range(start, end):
-        if hit[k] < low:
-            low = hit[k]
+        if state[k, _HIT] < low:
+            low = state[k, _HIT]
     return low
 
 
 @numba.njit(cache=True, nogil=True, error_model="numpy")
 def _gram_flow(f, fr, gram, u, w, time, stop):
     """`_flow` over the frame fr (`Frame`) and its Gram matrix (`Gram`): f (n_vars,) moves for
-    `time` with velocity w (n_vars,) = D^T u, u (n_rows,). Inside, force k is f[k] at its own time
-    since[k]; a reflection brings only the forces of its column of G, whose velocity it changes,
-    to its time. Hitting times are kept per force, with block minima, so a reflection costs the
-    column's length, not a pass over every force. Returns the number of reflections, early (the
-    state then off the chain) once stop[0] is set."""
+    `time` with velocity w (n_vars,) = D^T u, u (n_rows,). Inside, force k is its force at its own
+    time, with its velocity and hitting time (a row of `state`); a reflection brings only the
+    forces of its column of G, whose velocity it changes, to its time. Hitting times have block
+    minima, so a reflection costs the column's length, not a pass over every force. Returns the
+    number of reflections, early (the state then off the chain) once stop[0] is set."""
     n_vars = f.shape[0]
     n_blocks = (n_vars + HIT_BLOCK - 1) // HIT_BLOCK
-    since = np.zeros(n_vars)
-    hit = np.empty(n_vars)
+    state = np.empty((n_vars, 4))
     for k in range(n_vars):
-        hit[k] = _hit_time(0.0, f[k], w[k])
+        state[k, _F] = f[k]
+        state[k, _W] = w[k]
+        state[k, _SINCE] = 0.0
+        state[k, _HIT] = _hit_time(0.0, f[k], w[k])
     block_low = np.empty(n_blocks)
     for b in range(n_blocks):
-        block_low[b] = _block_minimum(hit, b)
+        block_low[b] = _block_minimum(state, b)
     stale = np.zeros(n_blocks, np.uint8)
     stale_blocks = np.empty(n_blocks, np.int64)
     now = 0.0
@@ -321,36 +329,40 @@ def _gram_flow(f, fr, gram, u, w, time, stop):
             break
         k_hit = b_hit * HIT_BLOCK
         end = min(k_hit + HIT_BLOCK, n_vars)
-        while k_hit < end and hit[k_hit] != t_hit:
+        while k_hit < end and state[k_hit, _HIT] != t_hit:
             k_hit += 1
         if k_hit == end:
             raise RuntimeError("a block's minimum hitting time is none of its own")
         now = t_hit
         reflections += 1
-        scale = 2.0 * w[k_hit] / gram.diagonal[k_hit]
+        scale = 2.0 * state[k_hit, _W] / gram.diagonal[k_hit]
         for p in range(fr.col_ptr[k_hit], fr.col_ptr[k_hit + 1]):
             u[fr.col_row[p]] -= scale * fr.col_value[p]
         n_stale = 0
         for p in range(gram.col_ptr[k_hit], gram.col_ptr[k_hit + 1]):
             q = gram.col_row[p]
-            f[q] += w[q] * (now - since[q])
-            since[q] = now
-            w[q] -= scale * gram.col_value[p]
+            force = state[q, _F] + state[q, _W] * (now - state[q, _SINCE])
+            velocity = state[q, _W] - scale * gram.col_value[p]
             if q == k_hit:
-                f[q] = 0.0
-            before = hit[q]
-            hit[q] = _hit_time(now, f[q], w[q])
+                force = 0.0
+            before = state[q, _HIT]
+            hit = _hit_time(now, force, velocity)
+            state[q, _F] = force
+            state[q, _W] = velocity
+            state[q, _SINCE] = now
+            state[q, _HIT] = hit
             b = q // HIT_BLOCK
-            if hit[q] < block_low[b]:
-                block_low[b] = hit[q]
-            elif before == block_low[b] and hit[q] > before and not stale[b]:
+            if hit < block_low[b]:
+                block_low[b] = hit
+            elif before == block_low[b] and hit > before and not stale[b]:
                 stale[b] = 1
                 stale_blocks[n_stale] = b
                 n_stale += 1
         for s in range(n_stale):
             b = stale_blocks[s]
             stale[b] = 0
-            block_low[b] = _block_minimum(hit, b)
+            block_low[b] = _block_minimum(state, b)
     for k in range(n_vars):
-        f[k] += w[k] * (now - since[k])
+        f[k] = state[k, _F] + state[k, _W] * (now - state[k, _SINCE])
+        w[k] = state[k, _W]
     return reflections
