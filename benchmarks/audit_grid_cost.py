@@ -75,9 +75,10 @@ def main() -> int:
         print(row)
     write_record(args.name, COLUMNS, rows,
                  f"What converging the grid of {args.results} (run on {code}) takes: per packing, the sweeps "
-                 "per chain its planning asked for (the second round's where it has one; where that is above the "
-                 "run's cap, the run stopped short), the CPU per sweep its chains measured, and the CPU time of its setup, "
-                 "pilots and chains at the planned length. A packing whose chains had not run is not in it.")
+                 "per chain its planning asked for (the second round's where it has one; where that is above "
+                 "the run's cap, the run stopped short), the CPU per sweep its chains measured, and the CPU time "
+                 "of its setup, pilots and chains at the planned length. A packing whose chains had not run is "
+                 "not in it.")
     return 0
 
 

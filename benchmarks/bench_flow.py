@@ -1,6 +1,7 @@
-"""Billiard flow kernel benchmark: the flow of an earlier commit, today's `billiard._flow` and
-today's `billiard._gram_flow` (over the frame's Gram matrix, what a chain runs below
-cost.GRAM_LIMIT_MB), side by side in one run, from the same forces and velocities.
+"""Billiard flow kernel benchmark: the flow of an earlier commit (and its Gram flow, where it has
+one), today's `billiard._flow` and today's `billiard._gram_flow` (over the frame's Gram matrix,
+what a chain runs below cost.GRAM_LIMIT_MB), side by side in one run, from the same forces and
+velocities.
 
 Run by hand:  .venv/bin/python benchmarks/bench_flow.py [--against REV] [--N 20 40 80] [--runs 20]
 Case: p1 = p2 = 1, F = 10, rigid wall, the default direction set and frame. A chain from the
@@ -27,13 +28,12 @@ from _revision import sampler_module
 from hexresponse.case import Case
 from hexresponse.samplers import prepare
 from hexresponse.samplers.base import seed_kernel_rng
-from hexresponse.samplers.billiard import _gram_flow, _refresh, gram
+from hexresponse.samplers.billiard import _flow, _gram_flow, _refresh, gram
 from hexresponse.samplers.hitandrun import HitAndRunEngine
 
 
-def _gram_runner(fr):
-    """`_runner` for today's Gram flow over the frame fr."""
-    G = gram(fr)
+def _gram_runner(gram_flow, G):
+    """`_runner` for a Gram flow kernel over the Gram matrix G of the frame."""
     stop = np.zeros(1, np.uint8)
 
     @numba.njit
@@ -41,7 +41,7 @@ def _gram_runner(fr):
         reflections = 0
         for _ in range(n):
             _refresh(fr, u, w, persistence)
-            reflections += _gram_flow(f, fr, G, u, w, flow_time, stop)
+            reflections += gram_flow(f, fr, G, u, w, flow_time, stop)
         return reflections
     return runs
 
@@ -86,8 +86,8 @@ def main() -> int:
     parser.add_argument("--N", type=int, nargs="+", default=[20, 40, 80])
     parser.add_argument("--runs", type=int, default=20)
     args = parser.parse_args()
-    plain = {f"flow at {args.against}": _runner(sampler_module("billiard", args.against)._flow),
-             "flow today": _runner(sampler_module("billiard", None)._flow)}
+    earlier = sampler_module("billiard", args.against)
+    plain = {f"flow at {args.against}": _runner(earlier._flow), "flow today": _runner(_flow)}
     print(f"p1 = p2 = 1, F = 10, rigid; {args.runs} flow runs per timing, kernels interleaved 5 times")
     print(f"{'N':>3} {'forces':>7} {'kernel':<22} {'us/run (5 timings)':>34} {'refl/run':>8} {'us/refl':>8} "
           f"{'force diff':>10} {'speed-up':>8}")
@@ -100,7 +100,11 @@ def main() -> int:
         n = case.packing.n_grains
         engine.sweep(50, 0, np.zeros((1, n)), np.zeros(n))
         fr, u, w, flow_time, persistence = engine.flow
-        kernels = {**plain, "gram flow today": _gram_runner(fr)}
+        G = gram(fr)
+        kernels = dict(plain)
+        if hasattr(earlier, "_gram_flow"):  # a commit with the Gram flow: its kernel on today's G
+            kernels[f"gram flow at {args.against}"] = _gram_runner(earlier._gram_flow, G)
+        kernels["gram flow today"] = _gram_runner(_gram_flow, G)
         state = (engine.f, fr, u, w, flow_time, persistence)
         for runner in kernels.values():
             _time(runner, case, state, 2)  # compile

@@ -26,7 +26,7 @@ time, and moved only when its velocity next changes or the run ends; each force'
 is kept, with block minima, so the next contact is found without a pass over every force.
 A reflection then costs G's column, ~N^1.4 variables, where the pass over every force and
 D^T of the change (`_flow`, which a chain runs where G would take more than
-cost.GRAM_LIMIT_MB) cost ~N^2: 3.8x less at N = 80 under pressure, the same reflections, the
+cost.GRAM_LIMIT_MB) cost ~N^2: 4.2x less at N = 80 under pressure, the same reflections, the
 forces equal up to rounding (benchmarks/records/flow_kernel.json).
 
 Why it is exact: the flow for a fixed time keeps the volume of (c, u) and |u|, so it keeps the
