@@ -34,16 +34,10 @@ from hexresponse.samplers.hitandrun import HitAndRunEngine
 
 def _gram_runner(gram_flow, G):
     """`_runner` for a Gram flow kernel over the Gram matrix G of the frame."""
-    stop = np.zeros(1, np.uint8)
-
     @numba.njit
-    def runs(f, fr, u, w, flow_time, persistence, n):
-        reflections = 0
-        for _ in range(n):
-            _refresh(fr, u, w, persistence)
-            reflections += gram_flow(f, fr, G, u, w, flow_time, stop)
-        return reflections
-    return runs
+    def with_gram(f, fr, u, w, flow_time, stop):
+        return gram_flow(f, fr, G, u, w, flow_time, stop)
+    return _runner(with_gram)
 
 
 def _runner(flow_kernel):
