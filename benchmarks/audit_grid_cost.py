@@ -14,13 +14,15 @@ cores). A plan above the run's cap is the cost of the targets, not of the run.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
 import xarray as xr
 from _record import write_record
 from _results import job_benchmark
+
+from hexresponse.layout import Layout
+from hexresponse.planning import ExtensionPlan
 
 COLUMNS = ["packing", "chains", "sweeps per chain planned", "sweeps run", "CPU ms per sweep",
            "setup and pilots CPU s", "CPU h to the targets"]
@@ -49,9 +51,9 @@ def _packing_row(results: Path, folder: Path) -> list | None:
         ds.close()
     per_sweep = sum(a["cpu_seconds"] for a in attrs) / sum(int(a["sweeps"]) for a in attrs)
     planned = max(float(a.get("required_sweeps") or a["sweeps"]) for a in attrs)
-    extension = folder / "extension_plan.json"
+    extension = Path(Layout(str(results)).extension_plan(folder.name))
     if extension.exists():  # the second round's plan, from the production chains themselves
-        planned = max(planned, float(json.loads(extension.read_text())["required_sweeps"]))
+        planned = max(planned, float(ExtensionPlan.read(extension).required_sweeps or 0.0))
     setup = _setup_and_pilot_seconds(results, folder.name)
     hours = (len(attrs) * max(planned, float(attrs[0]["sweeps"])) * per_sweep + setup) / 3600
     return [folder.name, len(attrs), round(planned), int(attrs[0]["sweeps"]), round(1e3 * float(per_sweep), 2),

@@ -94,7 +94,7 @@ def main() -> int:
         n = case.packing.n_grains
         engine.sweep(50, 0, np.zeros((1, n)), np.zeros(n))
         fr, u, w, flow_time, persistence = engine.flow
-        G = gram(fr)
+        G = engine.gram if engine.gram is not None else gram(fr)  # the chain's own, where it holds one
         kernels = dict(plain)
         if hasattr(earlier, "_gram_flow"):  # a commit with the Gram flow: its kernel on today's G
             kernels[f"gram flow at {args.against}"] = _gram_runner(earlier._gram_flow, G)
