@@ -42,6 +42,17 @@ def _wls(design: np.ndarray, y: np.ndarray, sigma: np.ndarray):
     return coef, cov, chi2, dof
 
 
+def _birge(chi2_dof: float) -> float:
+    """The Birge ratio max(1, sqrt(chi^2/dof)), which scales a fit's parameter errors.
+
+    A power law or an exponential is only approximately the data's form, and the errors of
+    the points it is fitted to are small where the data are many (a constrained row): a fit
+    whose chi^2/dof is well above 1 would otherwise quote an error of the parameter far below
+    its spread over fit ranges. Errors are never scaled down.
+    """
+    return max(1.0, float(np.sqrt(chi2_dof))) if np.isfinite(chi2_dof) else 1.0
+
+
 def edge_series(ds: xr.Dataset, side: str = "right") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """G along a lattice direction, X = X0 -+ i/2.
 
@@ -509,7 +520,7 @@ def fit_peak_decay(i: np.ndarray, G: np.ndarray, err: np.ndarray) -> dict:
         cov = np.linalg.pinv(result.jac.T @ result.jac)
         chi2 = float(np.sum(result.fun ** 2))
         fit = {"chi2": chi2, "dof": len(i) - k, "chi2_dof": chi2 / (len(i) - k), "aic": _aic(chi2, k)}
-        birge = max(1.0, np.sqrt(fit["chi2_dof"]))
+        birge = _birge(fit["chi2_dof"])
         for n, (name, value) in enumerate(zip(names[model], result.x)):
             fit[name], fit[f"{name}_err"] = float(value), birge * float(np.sqrt(cov[n, n]))
         fits[model] = fit
@@ -570,15 +581,18 @@ def width_exponent(i: np.ndarray, width: np.ndarray, err: np.ndarray) -> dict:
     Returns
     -------
     dict
-        beta, beta_err and chi2_dof (NaN with fewer than three points), and W0.
+        beta, beta_err (scaled by the Birge ratio, `_birge`), beta_err_stat (unscaled) and
+        chi2_dof (NaN with fewer than three points), and W0.
     """
     keep = (width > 0) & (err > 0)
     if keep.sum() < 3:
-        return {"beta": float("nan"), "beta_err": float("nan"), "chi2_dof": float("nan")}
+        return {"beta": float("nan"), "beta_err": float("nan"), "beta_err_stat": float("nan"),
+                "chi2_dof": float("nan")}
     coef, cov, chi2, dof = _wls(np.stack([np.ones(keep.sum()), np.log(i[keep])], axis=1), np.log(width[keep]),
                                 err[keep] / width[keep])
-    return {"beta": float(coef[1]), "beta_err": float(np.sqrt(cov[1, 1])), "chi2_dof": chi2 / dof,
-            "W0": float(np.exp(coef[0]))}
+    beta_err = float(np.sqrt(cov[1, 1]))
+    return {"beta": float(coef[1]), "beta_err": _birge(chi2 / dof) * beta_err, "beta_err_stat": beta_err,
+            "chi2_dof": chi2 / dof, "W0": float(np.exp(coef[0]))}
 
 
 def richest_N(pairs) -> int:
@@ -645,8 +659,8 @@ def penetration_table(result: dict) -> list[dict]:
 TAIL_FROM = 1.5      # f/<f> where the tail fit starts
 TRUST_SIGMAS = 3.0   # a bin is trusted while P > 3 standard errors
 ADEQUATE_FIT = 10.0  # chi^2/dof above this: the form does not describe the data (e.g. a two-peaked P)
-# Errors of the decay and tail fits are scaled by sqrt(chi^2/dof) where that exceeds 1 (the
-# Birge ratio): the bins' errors come from a few chains, and the forms are only approximate.
+# Errors of the decay, width and tail fits are scaled by the Birge ratio (`_birge`): the bins'
+# errors come from a few chains, and the forms are only approximate.
 
 
 def trusted_bins(P: np.ndarray, err: np.ndarray, f: np.ndarray, f_min: float = TAIL_FROM) -> np.ndarray:
@@ -680,7 +694,7 @@ def fit_force_tail(f: np.ndarray, P: np.ndarray, err: np.ndarray, f_min: float =
                                        bounds=([-np.inf, 0.0, 0.1], [np.inf, np.inf, 10.0]), x_scale="jac")
     cov = np.linalg.pinv(fit.jac.T @ fit.jac)
     chi2_dof = float(np.sum(fit.fun ** 2)) / (len(x) - 3)
-    birge = max(1.0, np.sqrt(chi2_dof))
+    birge = _birge(chi2_dof)
     return {**out, "a": float(np.exp(fit.x[0])), "c": float(fit.x[1]), "c_err": birge * float(np.sqrt(cov[1, 1])),
             "alpha": float(fit.x[2]), "alpha_err": birge * float(np.sqrt(cov[2, 2])),
             "alpha_err_stat": float(np.sqrt(cov[2, 2])), "chi2_dof": chi2_dof, "adequate": chi2_dof <= ADEQUATE_FIT,

@@ -369,7 +369,8 @@ def peak_width_growth(penetration: dict) -> Finding:
                          f"width {w['width'][0]:.2f} at i={w['i'][0]} to {w['width'][-1]:.2f} at i={w['i'][-1]}")
     verdict = "measured" + ("" if converged else " (unconverged inputs)") if parts else "not run"
     return Finding("beyond the paper: the width of the peak against depth",
-                   "second moment of G above a linear background within 3 grains of the left direction",
+                   "second moment of G above a linear background within 3 grains of the left direction; β of "
+                   "width ~ i^β, errors scaled by sqrt(χ²/dof)",
                    "; ".join(parts) or "-", "pressure cases", verdict,
                    "" if not parts else f"the widest is {widest:.2f} grains: "
                    + ("the peak stays about one grain wide while it fades" if widest <= ONE_GRAIN_WIDE
@@ -413,7 +414,8 @@ def friction_widening(friction_width: dict, regime: str) -> Finding:
     contrast). A measurement, not a claim of the paper."""
     mine = [c for c in friction_width["cases"] if c["regime"] == regime]
     claim = f"beyond the paper: how friction's response widens with depth ({regime})"
-    measure = "β of the row width σ ~ i^β (fit layers), and the picture within 3 errors"
+    measure = ("β of the row width σ ~ i^β (fit layers; errors scaled by sqrt(χ²/dof)), and the picture within "
+               "3 errors")
     if not mine:
         return Finding(claim, measure, "", "needs figures.fig10 (config/friction.yaml)", "not run")
     N_max = max(c["N"] for c in mine)
