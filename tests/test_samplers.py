@@ -1,4 +1,10 @@
 """Both samplers against the exact centroid on tiny cases, and their statistics."""
+import os
+import platform
+import subprocess
+import sys
+from pathlib import Path
+
 import numba
 import numpy as np
 import pytest
@@ -540,3 +546,26 @@ def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall):
     expected = reflection_rate(case.p2, case.N) * n_vars * flow_time
     measured = result.extra["flow_reflections"] / result.sweeps
     assert 0.5 < measured / expected < 2.0
+
+
+_SETUP_BITS = """
+import hashlib, os
+from hexresponse.case import Case
+import numpy as np
+from hexresponse.samplers import prepare
+d = prepare(Case.build(10, 1.0, 1.0, 10.0), "hitandrun").directions
+print(os.environ.get("OPENBLAS_CORETYPE"), hashlib.sha256(np.ascontiguousarray(d.values).tobytes()).hexdigest())
+"""
+
+
+@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64") or not Path("/proc/cpuinfo").exists()
+                    or " avx2" not in Path("/proc/cpuinfo").read_text(), reason="needs an x86-64 CPU with AVX2")
+def test_a_setups_bits_do_not_depend_on_the_cpus_blas_kernels():
+    """OpenBLAS would pick AVX-512 kernels where the CPU has them, whose rounding changes the
+    direction set (and every chain); importing the package pins the AVX2 ones, so the default
+    gives the bits that an explicit OPENBLAS_CORETYPE=Haswell gives."""
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
+    default, pinned = (subprocess.run([sys.executable, "-c", _SETUP_BITS], env=e, capture_output=True, text=True,
+                                      check=True).stdout.split()
+                       for e in (env, {**env, "OPENBLAS_CORETYPE": "Haswell"}))
+    assert default == pinned == ["Haswell", pinned[1]]

@@ -1,2 +1,31 @@
 """hexresponse: response of a hexagonal granular packing in the uniform force ensemble."""
+import os as _os
+import platform as _platform
+
 __version__ = "0.1.0"
+
+BLAS_CORETYPE = "Haswell"   # OpenBLAS's AVX2 kernels, which every x86-64 CPU since 2013 runs
+
+
+def _pin_blas_kernels() -> None:
+    """Fix OpenBLAS's kernels to BLAS_CORETYPE's on an x86-64 CPU that runs them.
+
+    OpenBLAS picks its kernels by CPU, and its AVX-512 kernels round otherwise than its AVX2
+    ones: the hit-and-run direction set, and so every chain, would depend on the CPU that ran
+    it (a cluster mixes CPU kinds). The variable takes effect only if set before numpy loads
+    OpenBLAS, so it is set when the package is imported: the command line imports it first,
+    and snakemake's jobs inherit the variable from the workflow, which imports the package.
+    A script that imports numpy before hexresponse sets it itself. A value already set wins.
+    """
+    if _platform.machine().lower() not in ("x86_64", "amd64"):
+        return
+    try:
+        with open("/proc/cpuinfo") as fh:
+            runs_avx2 = " avx2" in fh.read()
+    except OSError:
+        return
+    if runs_avx2:
+        _os.environ.setdefault("OPENBLAS_CORETYPE", BLAS_CORETYPE)
+
+
+_pin_blas_kernels()
