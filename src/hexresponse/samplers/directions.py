@@ -175,7 +175,7 @@ def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2, cent
 STRIP_WIDTHS = ((3, 1), (8, 3), (16, 6))  # (grains per row in a wall strip, of which the wall band)
 
 
-def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) -> sp.csr_matrix:
+def strip_modes(system: ForceSystem, positive: np.ndarray, widths=None) -> sp.csr_matrix:
     """(n_modes, n_positive) self-stresses that move vertical load along a wall, at every scale.
 
     A strip is the `width` grains next to one wall in layers a..a+L-1, for L = 2, 4, 8, ...
@@ -183,8 +183,10 @@ def strip_modes(system: ForceSystem, positive: np.ndarray, widths=STRIP_WIDTHS) 
     strip that changes most the load W carried by its wall band (the `band` grains next to the
     wall): the projection of that observable's gradient onto the strip's null space. Under
     pressure the load of the band against the grains beside it is the slowest variable of
-    local moves (docs/statistics.md).
+    local moves (docs/statistics.md). `widths`, (width, band) pairs, defaults to STRIP_WIDTHS
+    as it is when called (a benchmark sets it to compare widths).
     """
+    widths = STRIP_WIDTHS if widths is None else widths
     pk = system.packing
     A = system.A.tocsc()
     W_map = system.W_map.tocsr()
