@@ -163,7 +163,6 @@ def test_width_of_a_one_grain_peak_and_of_a_gaussian():
     assert exponent["beta"] == pytest.approx(0.5, abs=0.05)
 
 
-
 def test_the_width_exponent_error_covers_a_scatter_larger_than_the_points_errors():
     """Points whose real scatter is 10 times their stated errors: over many draws, beta spreads
     as its Birge-scaled error says, not as the stated errors alone would (10 times less)."""
@@ -177,6 +176,7 @@ def test_the_width_exponent_error_covers_a_scatter_larger_than_the_points_errors
     # where the stated errors are the real ones, the error is not scaled down below them
     honest = width_exponent(i, 0.8 * np.sqrt(i) * np.exp(rng.normal(0, 1e-3, i.size)), err)
     assert honest["beta_err"] >= honest["beta_err_stat"] and honest["beta"] == pytest.approx(0.5, abs=0.01)
+
 
 def test_penetration_reports_every_case_and_side():
     ds = pressure_dataset(20, lambda i, x: 0.01 + (0.3 * np.exp(-i / 5) if abs(abs(x) - i / 2) < 1e-9 else 0.0))

@@ -1,14 +1,13 @@
 """Both samplers against the exact centroid on tiny cases, and their statistics."""
 import os
-import platform
 import subprocess
 import sys
-from pathlib import Path
 
 import numba
 import numpy as np
 import pytest
 
+from hexresponse import BLAS_CORETYPE, runs_blas_coretype
 from hexresponse.case import Case
 from hexresponse.exact import exact_response
 from hexresponse.feasibility import dispersed_point
@@ -558,8 +557,7 @@ print(os.environ.get("OPENBLAS_CORETYPE"), hashlib.sha256(np.ascontiguousarray(d
 """
 
 
-@pytest.mark.skipif(platform.machine().lower() not in ("x86_64", "amd64") or not Path("/proc/cpuinfo").exists()
-                    or " avx2" not in Path("/proc/cpuinfo").read_text(), reason="needs an x86-64 CPU with AVX2")
+@pytest.mark.skipif(not runs_blas_coretype(), reason="needs an x86-64 CPU with AVX2")
 def test_a_setups_bits_do_not_depend_on_the_cpus_blas_kernels():
     """OpenBLAS would pick AVX-512 kernels where the CPU has them, whose rounding changes the
     direction set (and every chain); importing the package pins the AVX2 ones, so the default
@@ -567,5 +565,5 @@ def test_a_setups_bits_do_not_depend_on_the_cpus_blas_kernels():
     env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_CORETYPE"}
     default, pinned = (subprocess.run([sys.executable, "-c", _SETUP_BITS], env=e, capture_output=True, text=True,
                                       check=True).stdout.split()
-                       for e in (env, {**env, "OPENBLAS_CORETYPE": "Haswell"}))
-    assert default == pinned == ["Haswell", pinned[1]]
+                       for e in (env, {**env, "OPENBLAS_CORETYPE": BLAS_CORETYPE}))
+    assert default == pinned == [BLAS_CORETYPE, pinned[1]]

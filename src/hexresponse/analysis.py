@@ -47,8 +47,9 @@ def _birge(chi2_dof: float) -> float:
 
     A power law or an exponential is only approximately the data's form, and the errors of
     the points it is fitted to are small where the data are many (a constrained row): a fit
-    whose chi^2/dof is well above 1 would otherwise quote an error of the parameter far below
-    its spread over fit ranges. Errors are never scaled down.
+    whose chi^2/dof is well above 1 would otherwise quote an error from the points' stated
+    errors, far below what their scatter about the fit implies. It does not cover a bias of
+    the form itself (a parameter that drifts with the fit range). Errors are never scaled down.
     """
     return max(1.0, float(np.sqrt(chi2_dof))) if np.isfinite(chi2_dof) else 1.0
 
