@@ -207,8 +207,9 @@ def test_the_friction_numbers_are_read_at_z_one_half():
 
 
 def test_the_edge_fit_from_n40_predicts_larger_n_and_sees_a_wrong_model():
-    """h + c/N fitted on N <= 40 predicts N = 80 exactly where the edge is h + c/N (pull ~ 0),
-    and misses by many errors where it is not (a 1/N^2 term the small N cannot pin)."""
+    """h + c/N fitted on N <= 40 predicts N = 80 exactly where the edge is h + c/N (pull ~ 0).
+    Where it is not (a 1/N^2 term), the fit misses the small N already: its chi^2/dof is large,
+    and the Birge ratio widens the prediction's error to cover the miss at N = 80."""
     from hexresponse.analysis import edge_extrapolation
     Ns = (10, 20, 40, 80)
     right = {N: synthetic(N) for N in Ns}
@@ -217,7 +218,9 @@ def test_the_edge_fit_from_n40_predicts_larger_n_and_sees_a_wrong_model():
     assert tests[0]["fitted_N"] == [20, 40] and tests[1]["fitted_N"] == [10, 20, 40]
     assert all(abs(t["pull"]) < 1e-6 and t["predicted_err"] > 0 for t in tests)
     wrong = {N: synthetic(N, d=lambda z: 30.0 + 0.0 * z) for N in Ns}
-    assert all(abs(t["pull"]) > 10 for t in edge_extrapolation(wrong, (0.5,)))
+    (miss,) = edge_extrapolation(wrong, (0.5,))
+    assert miss["fit_chi2_dof"] > 100 and abs(miss["pull"]) < 3
+    assert abs(miss["G"] - miss["predicted"]) > 10 * miss["G_err"]
     assert edge_extrapolation({N: right[N] for N in (10, 20, 40)}, (0.5,)) == []   # nothing beyond N = 40
 
 
@@ -283,3 +286,18 @@ def test_the_limit_mu_to_zero_is_compared_with_mu_zero_and_with_the_exact_tiny_c
     row = friction_limit(friction_width([same[0], wider]))
     assert row.verdict == "measured" and "differs" in row.note
     assert friction_width([same[0]])["limit"] == [] and friction_limit({"limit": []}).verdict == "not run"
+
+
+def test_the_edge_limit_error_covers_a_scatter_larger_than_the_points_errors():
+    """Edge points of six N whose scatter is 10 times their stated errors: over many draws, h's
+    spread is what its Birge-scaled error says, and a fit of two N (no dof) is not scaled."""
+    from hexresponse.analysis import _fit_edge_model
+    rng = np.random.default_rng(11)
+    Ns = np.array([10.0, 20, 30, 40, 60, 80])
+    exact = 0.35 + 0.2 / Ns
+    err = np.full(Ns.size, 1e-3)
+    fits = [_fit_edge_model("h + c/N", Ns, exact + rng.normal(0, 1e-2, Ns.size), err) for _ in range(400)]
+    spread = np.std([f["h"] for f in fits])
+    assert np.sqrt(np.mean([f["h_err"] ** 2 for f in fits])) == pytest.approx(spread, rel=0.15)
+    two = _fit_edge_model("h + c/N", Ns[:2], exact[:2] + [0.05, -0.05], err[:2])
+    assert two["h_err"] == pytest.approx(_fit_edge_model("h + c/N", Ns[:2], exact[:2], err[:2])["h_err"])

@@ -102,11 +102,17 @@ def test_piston_is_mirror_symmetric_under_pressure_sampled():
 
 def test_the_extrapolation_row_holds_within_three_errors_and_says_when_it_did_not_run():
     from hexresponse.claims import edge_extrapolates
-    test = {"z": 0.5, "N": 80, "G": 0.30, "G_err": 0.002, "predicted": 0.302, "predicted_err": 0.001, "pull": -0.9}
+    test = {"z": 0.5, "N": 80, "fitted_N": [10, 20, 40], "fit_chi2_dof": 1.3, "G": 0.30, "G_err": 0.002,
+            "predicted": 0.302, "predicted_err": 0.001, "pull": -0.9}
     collapse = {"N": [10, 20, 40, 80], "extrapolation": [test]}
     assert edge_extrapolates(collapse, []).verdict == "holds"
     assert edge_extrapolates({**collapse, "extrapolation": [{**test, "pull": 4.2}]}, []).verdict == \
         "contradicted at these sizes"
+    # a fit that misses the small N (chi^2/dof 40 on one dof) is the wrong model, whatever its pull
+    assert edge_extrapolates({**collapse, "extrapolation": [{**test, "fit_chi2_dof": 40.0}]}, []).verdict == \
+        "contradicted at these sizes"
+    two_sizes = {**test, "fitted_N": [20, 40], "fit_chi2_dof": float("nan")}
+    assert edge_extrapolates({**collapse, "extrapolation": [two_sizes]}, []).verdict == "holds"
     assert edge_extrapolates({"N": [10, 20, 40], "extrapolation": []}, []).verdict == "not run"
 
 

@@ -13,6 +13,9 @@ layer, and nothing is interpolated in z.
   AIC = chi^2 + 2 k (k fitted parameters); the preferred model (lowest AIC) gives h(z).
   One global b over those depths is the direct test of N-independence. The extrapolation
   test fits h + c/N on the N <= 40 alone and predicts every larger N (`edge_extrapolation`).
+Every fitted parameter's error, and a prediction's, is scaled by the fit's Birge ratio
+(`_birge`) where the fit has degrees of freedom left; chi^2 and AIC are those of the stated
+errors.
 Unconverged cases are left out while at least three converged N remain; otherwise all are
 used and the result lists them under "unconverged_inputs".
 """
@@ -188,7 +191,7 @@ def _interior_fit(rows_N, rows_p, y, sigma, n_points: int, correction: bool) -> 
     base = design(None)
     if not correction:
         coef, cov, chi2, dof = _wls(base, y, sigma)
-        return {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "chi2": chi2, "dof": dof,
+        return {"a": float(coef[0]), "a_err": _birge(chi2 / dof) * float(np.sqrt(cov[0, 0])), "chi2": chi2, "dof": dof,
                 "chi2_dof": chi2 / dof, "k": base.shape[1], "aic": _aic(chi2, base.shape[1])}
 
     def chi2_at(d: float) -> float:
@@ -208,7 +211,9 @@ def _interior_fit(rows_N, rows_p, y, sigma, n_points: int, correction: bool) -> 
     cov = np.linalg.pinv(A.T @ A)
     k = A.shape[1]
     dof = max(len(y) - k, 1)
-    return {"a": float(coef[0]), "a_err": float(np.sqrt(cov[0, 0])), "d": d, "d_err": float(np.sqrt(cov[-1, -1])),
+    birge = _birge(chi2 / dof)
+    return {"a": float(coef[0]), "a_err": birge * float(np.sqrt(cov[0, 0])), "d": d,
+            "d_err": birge * float(np.sqrt(cov[-1, -1])),
             "chi2": chi2, "dof": dof, "chi2_dof": chi2 / dof, "k": k, "aic": _aic(chi2, k),
             "at_bound": bool(min(d - lo, hi - d) < 1e-3 * n_lo)}
 
@@ -260,6 +265,11 @@ def _edge_points(by_N: dict, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return np.array(Ns, float), np.array(G), np.array(err)
 
 
+def _edge_birge(chi2: float, n_points: int, k: int) -> float:
+    """The Birge ratio of a fit of k parameters to n_points (1 where none are left over)."""
+    return _birge(chi2 / (n_points - k)) if n_points > k else 1.0
+
+
 def _fit_edge_model(model: str, Ns, G, err) -> dict | None:
     """One edge model at one depth: parameters, errors, chi^2 (in G), or None if too few N."""
     if model == "A N^-b":
@@ -272,15 +282,16 @@ def _fit_edge_model(model: str, Ns, G, err) -> dict | None:
 
         fit = scipy.optimize.least_squares(residual, start, method="lm")
         J = fit.jac
-        cov = np.linalg.pinv(J.T @ J)
-        A = float(np.exp(fit.x[0]))
         chi2 = float(np.sum(fit.fun ** 2))
+        cov = np.linalg.pinv(J.T @ J) * _edge_birge(chi2, len(Ns), 2) ** 2
+        A = float(np.exp(fit.x[0]))
         return {"A": A, "A_err": A * float(np.sqrt(cov[0, 0])), "b": float(fit.x[1]),
                 "b_err": float(np.sqrt(cov[1, 1])), "chi2": chi2, "k": 2}
     powers = {"h + c/N": (0, 1), "h + c/N + d/N^2": (0, 1, 2)}[model]
     if len(Ns) < len(powers):
         return None
     coef, cov, chi2, _ = _wls(np.stack([Ns ** -p for p in powers], axis=1), G, err)
+    cov = cov * _edge_birge(chi2, len(Ns), len(powers)) ** 2
     names = ("h", "c", "d")
     out = {"chi2": float(chi2), "k": len(powers)}
     for k, name in enumerate(names[:len(powers)]):
@@ -353,7 +364,8 @@ def edge_collapse(by_N: dict, report_depths) -> dict:
             design[r, 1 + k] = 1.0
             y[r], sig[r] = np.log(G[a]), err[a] / G[a]
     coef, cov, chi2, dof = _wls(design, y, sig)
-    power = {"b": float(coef[0]), "b_err": float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof, "dof": dof}
+    power = {"b": float(coef[0]), "b_err": _birge(chi2 / dof) * float(np.sqrt(cov[0, 0])), "chi2_dof": chi2 / dof,
+             "dof": dof}
     return {"side": "right (x = +z/2)", "shared_depths": shared, "models": totals, "preferred": preferred,
             "per_depth": per_depth, "at": at, "power_law": power,
             "curve": {"z": [c[0] for c in curve], "h": [c[1] for c in curve], "h_err": [c[2] for c in curve]},
@@ -368,7 +380,8 @@ def edge_extrapolation(by_N: dict, report_depths, fit_N_max: int = EXTRAPOLATE_F
 
     At each reported depth, h + c/N is fitted on the N <= fit_N_max of which the depth is a
     layer, and predicts G at every larger such N; the pull is (measured - predicted) over the
-    two errors in quadrature (the prediction's from the fit's covariance).
+    two errors in quadrature (the prediction's from the fit's covariance, scaled by its Birge
+    ratio where three or more N are fitted).
 
     Parameters
     ----------
@@ -382,8 +395,9 @@ def edge_extrapolation(by_N: dict, report_depths, fit_N_max: int = EXTRAPOLATE_F
     Returns
     -------
     list of dict
-        One per (depth, larger N) with a fit of at least two N: z, N, the N fitted, G measured
-        and predicted with their errors, and the pull. Empty where no N exceeds fit_N_max.
+        One per (depth, larger N) with a fit of at least two N: z, N, the N fitted, the fit's
+        chi^2/dof (NaN with no degree of freedom), G measured and predicted with their errors,
+        and the pull. Empty where no N exceeds fit_N_max.
     """
     out = []
     for z in report_depths:
@@ -392,11 +406,15 @@ def edge_extrapolation(by_N: dict, report_depths, fit_N_max: int = EXTRAPOLATE_F
         if fit_on.sum() < 2 or fit_on.all():
             continue
         design = np.stack([np.ones(fit_on.sum()), 1.0 / Ns[fit_on]], axis=1)
-        coef, cov, _, _ = _wls(design, G[fit_on], err[fit_on])
+        coef, cov, chi2, _ = _wls(design, G[fit_on], err[fit_on])
+        n_fit = int(fit_on.sum())
+        cov = cov * _edge_birge(chi2, n_fit, 2) ** 2
+        chi2_dof = chi2 / (n_fit - 2) if n_fit > 2 else float("nan")
         for N, g, e in zip(Ns[~fit_on], G[~fit_on], err[~fit_on]):
             x = np.array([1.0, 1.0 / N])
             predicted, predicted_err = float(x @ coef), float(np.sqrt(x @ cov @ x))
-            out.append({"z": float(z), "N": int(N), "fitted_N": Ns[fit_on].astype(int).tolist(), "G": float(g),
+            out.append({"z": float(z), "N": int(N), "fitted_N": Ns[fit_on].astype(int).tolist(),
+                        "fit_chi2_dof": chi2_dof, "G": float(g),
                         "G_err": float(e), "predicted": predicted, "predicted_err": predicted_err,
                         "pull": (float(g) - predicted) / float(np.hypot(e, predicted_err))})
     return out

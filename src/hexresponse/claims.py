@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import scipy.stats
 import xarray as xr
 
 from .analysis import CENTRE_FROM_LAYER, centre_series, chi2_agreement, contrast, edge_series, richest_N, row_profile
@@ -168,15 +169,29 @@ def edge_above_interior(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
 
 def edge_extrapolates(collapse: dict, datasets: list[xr.Dataset]) -> Finding:
     """The thermodynamic limit, tested out of sample: h + c/N fitted on N <= 40 predicts the
-    edge of every larger N within 3 standard errors (`analysis.edge_extrapolation`)."""
+    edge of every larger N within 3 standard errors (`analysis.edge_extrapolation`), and where
+    that fit has a degree of freedom, its chi^2 does not reject it (p >= P_VALUE_MIN). The
+    prediction's error is scaled by the fit's Birge ratio, so a model that misses the small N
+    widens its own error bar: the chi^2 test is what says it is the wrong model."""
     tests = collapse.get("extrapolation", [])
     claim = "beyond the paper: the edge's fit from N <= 40 predicts larger N"
-    measure = "pull (measured - predicted) / error of G on the edge, per depth z and larger N"
+    measure = ("pull (measured - predicted) / error of G on the edge, per depth z and larger N; "
+               "chi²/dof of the fit on N <= 40")
     if not tests:
         return Finding(claim, measure, "", "needs N > 40 (config/extended.yaml)", "not run")
-    ok = all(abs(t["pull"]) <= SIGMAS for t in tests)
+
+    def fit_accepted(t) -> bool:
+        dof = len(t["fitted_N"]) - 2
+        return dof < 1 or scipy.stats.chi2.sf(t["fit_chi2_dof"] * dof, dof) >= P_VALUE_MIN
+
+    ok = all(abs(t["pull"]) <= SIGMAS and fit_accepted(t) for t in tests)
+
+    def fit_quality(t) -> str:
+        return f", fit χ²/dof {t['fit_chi2_dof']:.2f}" if len(t["fitted_N"]) > 2 else ""
+
     value = "; ".join(f"z={t['z']:g}, N={t['N']}: {_pm(t['G'], t['G_err'])} against "
-                      f"{_pm(t['predicted'], t['predicted_err'])} ({t['pull']:+.1f}σ)" for t in tests)
+                      f"{_pm(t['predicted'], t['predicted_err'])} ({t['pull']:+.1f}σ{fit_quality(t)})"
+                      for t in tests)
     used = [ds for ds in datasets if int(ds.attrs["N"]) in collapse["N"]]
     return Finding(claim, measure, value, f"N = {collapse['N']}", _verdict(ok, *used))
 
