@@ -104,6 +104,25 @@ def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_spac
         assert np.linalg.matrix_rank(np.vstack([wheels, patches])) == null_dim
 
 
+def test_wall_strips_widen_with_the_rows_and_stay_self_stresses(monkeypatch):
+    """Strips twice the last width join while one spans at most WIDE_STRIP_FRACTION of a row;
+    with the fraction raised, a small packing gets them, and they balance every grain."""
+    from hexresponse.feasibility import analyse
+    from hexresponse.samplers import directions
+    assert directions.strip_widths(81) == directions.STRIP_WIDTHS            # N = 40: none added
+    assert directions.strip_widths(161) == directions.STRIP_WIDTHS + ((32, 12),)
+    assert directions.strip_widths(321) == directions.STRIP_WIDTHS + ((32, 12), (64, 24))
+    case = Case.build(16, 1.0, 1.0, 10.0)
+    hull = analyse(case.system)
+    A = case.system.A[:, hull.positive].toarray()
+    narrow = directions.strip_modes(case.system, hull.positive)
+    monkeypatch.setattr(directions, "WIDE_STRIP_FRACTION", 1.0)
+    assert directions.strip_widths(case.packing.P) == directions.STRIP_WIDTHS + ((32, 12),)
+    wide = directions.strip_modes(case.system, hull.positive).toarray()
+    assert wide.shape[0] > narrow.shape[0]
+    assert np.abs(A @ wide.T).max() < 1e-9 and np.allclose(np.linalg.norm(wide, axis=1), 1.0)
+
+
 @pytest.mark.parametrize("right_wall", ["rigid", "piston"])
 def test_a_loaded_setup_from_its_baselines_direction_set_is_the_one_built_fresh(tmp_path, right_wall):
     from hexresponse.grid import ChainSpec

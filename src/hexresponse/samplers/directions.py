@@ -173,6 +173,22 @@ def patch_modes(system: ForceSystem, positive: np.ndarray, radius: int = 2, cent
 
 
 STRIP_WIDTHS = ((3, 1), (8, 3), (16, 6))  # (grains per row in a wall strip, of which the wall band)
+# Wider strips, each twice the last with a band of 3/8 of it, while one spans at most this
+# fraction of a row: the wall band's load is a mode as wide as the packing is large, and at
+# N = 80 strips of 16 grains move it ten times slower than with one of 32 added
+# (benchmarks/bench_wall_strips.py). None below P = 96, so N <= 40 keeps the three above.
+WIDE_STRIP_FRACTION = 1 / 3
+
+
+def strip_widths(row_length: int) -> tuple[tuple[int, int], ...]:
+    """(width, band) of the wall strips for rows of `row_length` grains: STRIP_WIDTHS, then
+    strips twice as wide as the last (band 3/8 of the width) while one spans at most
+    WIDE_STRIP_FRACTION of a row. Both constants are read at the call (a benchmark sets them)."""
+    widths = list(STRIP_WIDTHS)
+    while 2 * widths[-1][0] <= WIDE_STRIP_FRACTION * row_length:
+        width = 2 * widths[-1][0]
+        widths.append((width, 3 * width // 8))
+    return tuple(widths)
 
 
 def strip_modes(system: ForceSystem, positive: np.ndarray, widths=None) -> sp.csr_matrix:
@@ -183,11 +199,11 @@ def strip_modes(system: ForceSystem, positive: np.ndarray, widths=None) -> sp.cs
     strip that changes most the load W carried by its wall band (the `band` grains next to the
     wall): the projection of that observable's gradient onto the strip's null space. Under
     pressure the load of the band against the grains beside it is the slowest variable of
-    local moves (docs/statistics.md). `widths`, (width, band) pairs, defaults to STRIP_WIDTHS
-    as it is when called (a benchmark sets it to compare widths).
+    local moves (docs/statistics.md). `widths`, (width, band) pairs, defaults to
+    `strip_widths` of the packing's rows.
     """
-    widths = STRIP_WIDTHS if widths is None else widths
     pk = system.packing
+    widths = strip_widths(pk.P) if widths is None else widths
     A = system.A.tocsc()
     W_map = system.W_map.tocsr()
     reactions = _reactions_of_grain(system)
