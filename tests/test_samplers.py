@@ -107,9 +107,13 @@ def test_v_and_patch_modes_are_self_stresses_that_with_wheels_span_the_null_spac
 def test_wall_strips_widen_with_the_rows_and_stay_self_stresses(monkeypatch):
     """Strips twice the last width join while one spans at most WIDE_STRIP_FRACTION of a row;
     with the fraction raised, a small packing gets them, and they balance every grain."""
+    from hexresponse.cost import WIDE_STRIPS_FROM_P
     from hexresponse.feasibility import analyse
     from hexresponse.samplers import directions
     assert directions.strip_widths(81) == directions.STRIP_WIDTHS            # N = 40: none added
+    # the cost model's Gram budget widens from the row length where the strips do
+    assert directions.strip_widths(WIDE_STRIPS_FROM_P - 1) == directions.STRIP_WIDTHS
+    assert directions.strip_widths(WIDE_STRIPS_FROM_P) != directions.STRIP_WIDTHS
     assert directions.strip_widths(161) == directions.STRIP_WIDTHS + ((32, 12),)
     assert directions.strip_widths(321) == directions.STRIP_WIDTHS + ((32, 12), (64, 24))
     case = Case.build(16, 1.0, 1.0, 10.0)

@@ -35,11 +35,16 @@ FRAME_BYTES_PER_ENTRY = 60.0
 # A flowing chain also holds its frame's Gram matrix D^T D, which makes a reflection cost a
 # column of it rather than a pass over every force (`samplers.billiard._gram_flow`), up to
 # GRAM_LIMIT_MB; above it the chain flows without. Its columns hold ~GRAM_COLUMN(N) non-zeros
-# (990, 1857 and 4910 measured at N = 20, 40 and 80 under pressure), each an int32 and a float64:
-# 2.3 GB at N = 80, for a flow 4.5x faster there.
+# (990, 1857 and 4910 measured at N = 20, 40 and 80 under pressure, with the strips of N <= 40),
+# each an int32 and a float64: 2.3 GB at N = 80 with those strips, for a flow 4.5x faster there.
 GRAM_BYTES_PER_ENTRY = 12
 GRAM_LIMIT_MB = 4096.0
 GRAM_COLUMN = (300.0, 10.6, 1.4)
+# From rows of this many grains the wall strips widen (`samplers.directions.strip_widths`; a test
+# ties the two), and their long rows fill the Gram matrix's columns: 6982 non-zeros per column
+# at N = 80 under pressure, against 4879 without them (1.43x), so the budget is 1.45x there.
+WIDE_STRIPS_FROM_P = 96
+WIDE_STRIP_GRAM_FACTOR = 1.45
 # The coefficients below are budgets: fitted to the measurements of benchmarks/bench_scale.py
 # (benchmarks/records/scale.json, which sets each estimate beside what it measures) and rounded up.
 # CPU seconds per sweep, a + b N^c: metropolis updates ~N^2/4 q's, each over its cone; hit-and-run's
@@ -87,7 +92,8 @@ def gram_mb(case: Case) -> float:
     """The estimated memory of the Gram matrix of a flowing hit-and-run chain's frame (its
     chain holds it up to GRAM_LIMIT_MB)."""
     friction = FRICTION_FACTORS[0] if case.mu else 1.0
-    entries = friction ** 2 * 3 * n_grains(case.N, case.P) * _power_law(GRAM_COLUMN, case.N)
+    wide = WIDE_STRIP_GRAM_FACTOR if case.P >= WIDE_STRIPS_FROM_P else 1.0
+    entries = wide * friction ** 2 * 3 * n_grains(case.N, case.P) * _power_law(GRAM_COLUMN, case.N)
     return entries * GRAM_BYTES_PER_ENTRY / 2 ** 20
 
 
