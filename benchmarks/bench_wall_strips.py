@@ -20,7 +20,7 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from _record import write_record
 
-from hexresponse.case import Case
+from hexresponse.case import Case, SeedStage
 from hexresponse.feasibility import dispersed_point
 from hexresponse.samplers import directions, prepare, run_chain
 from hexresponse.statistics import converged, summarise
@@ -28,6 +28,7 @@ from hexresponse.statistics import converged, summarise
 # name: the WIDE_STRIP_FRACTION it runs with
 VARIANTS = {"strips 3, 8, 16 only": 0.0, "default (wider strips)": directions.WIDE_STRIP_FRACTION}
 BAND_COLUMNS = 8
+CHAINS = 4
 _SETUPS = {}
 
 
@@ -37,7 +38,7 @@ def _chain(args):
     if name not in _SETUPS:           # one setup per variant and worker process
         _SETUPS[name] = prepare(case, "hitandrun")
     setup = _SETUPS[name]
-    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, 3)))
+    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, SeedStage.START)))
     result = run_chain(case, "hitandrun", sweeps, burn_in, 512, 1, chain, start=start, setup=setup)
     return result, setup.directions.sizes[3]
 
@@ -54,26 +55,28 @@ def main() -> int:
     table, first = [], None
     for name in VARIANTS:
         with ProcessPoolExecutor(2) as pool:
-            out = list(pool.map(_chain, [(name, case, c, args.sweeps, args.burn_in) for c in range(4)]))
+            out = list(pool.map(_chain, [(name, case, c, args.sweeps, args.burn_in) for c in range(CHAINS)]))
         results = [r for r, _ in out]
         batch_means = np.stack([r.batch_means for r in results])
         verdict = converged(summarise(batch_means, np.stack([r.W_var for r in results]), results[0].batch_size))
-        load = summarise(batch_means[:, :, band].sum(axis=2, keepdims=True), np.ones((4, 1)), results[0].batch_size)
+        load = summarise(batch_means[:, :, band].sum(axis=2, keepdims=True), np.ones((CHAINS, 1)),
+                         results[0].batch_size)
         cpu = sum(r.cpu_seconds for r in results)
         fom = verdict.ess_bulk_min / cpu
         first = first or fom
         g = verdict.ess_worst
-        row = [name, out[0][1], round(1e3 * cpu / (4 * args.sweeps), 1), round(verdict.rhat_max, 4),
+        row = [name, out[0][1], round(1e3 * cpu / (CHAINS * args.sweeps), 1), round(verdict.rhat_max, 4),
                round(verdict.ess_bulk_min, 1), f"({int(pk.layer_of[g])}, {int(pk.column_of[g])})",
                round(float(load.rhat[0]), 4), round(float(load.ess_bulk[0]), 1), round(fom, 3), round(fom / first, 2)]
         print(row, flush=True)
         table.append(row)
+    caption = (f"Hit-and-run at N = {args.N}, p1 = p2 = 1, F = 10, with and without the wider wall strips: "
+               f"{CHAINS} chains of {args.burn_in} + {args.sweeps} sweeps from the same dispersed starts, side by "
+               f"side; the band is the left {BAND_COLUMNS} columns in layers N/4..3N/4, its load the sum of their "
+               "W; FOM = the worst grain's bulk ESS per CPU second")
     write_record("wall_strips", ["variant", "strip modes", "CPU ms per sweep", "R-hat max", "bulk ESS (worst grain)",
                                  "worst grain (i, j)", "band R-hat", "band bulk ESS", "FOM", "x first"], table,
-                 f"Hit-and-run at N = {args.N}, p1 = p2 = 1, F = 10, with and without the wider wall strips: 4 chains "
-                 f"of {args.burn_in} + {args.sweeps} sweeps from the same dispersed starts, side by side; the band is "
-                 f"the left {BAND_COLUMNS} columns in layers N/4..3N/4, its load the sum of their W; FOM = the worst "
-                 "grain's bulk ESS per CPU second")
+                 caption)
     return 0
 
 

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -50,19 +51,19 @@ def _model_rows(collapse: dict, depths) -> list[list]:
     for d in collapse["edge"]["per_depth"]:
         if not any(abs(d["z"] - z) < 1e-9 for z in depths):
             continue
-        aic = {m: f["chi2"] + 2 * f["k"] for m, f in d["fits"].items()}
+        lowest = min(d["fits"], key=lambda m: d["fits"][m]["aic"])
         for m, f in d["fits"].items():
             value, err = (f["b"], f["b_err"]) if m == "A N^-b" else (f["h"], f["h_err"])
             chi2_dof = round(f["chi2"] / f["dof"], 2) if f["dof"] > 0 else "no dof"
             rows.append([f"{d['z']:g}", m, " ".join(map(str, d["N_used"])), round(value, 5), round(err, 5),
-                         chi2_dof, round(aic[m], 2), "lowest" if m == min(aic, key=aic.get) else ""])
+                         chi2_dof, round(f["aic"], 2), "lowest" if m == lowest else ""])
     return rows
 
 
 def _extrapolation_rows(collapse: dict) -> list[list]:
     return [[f"{t['z']:g}", t["N"], " ".join(map(str, t["fitted_N"])), round(t["G"], 5), round(t["G_err"], 5),
              round(t["predicted"], 5), round(t["predicted_err"], 5), round(t["pull"], 2),
-             round(t["fit_chi2_dof"], 2) if t["fit_chi2_dof"] == t["fit_chi2_dof"] else "no dof"]
+             "no dof" if math.isnan(t["fit_chi2_dof"]) else round(t["fit_chi2_dof"], 2)]
             for t in collapse["extrapolation"]]
 
 

@@ -265,13 +265,14 @@ def _edge_points(by_N: dict, z: float) -> tuple[np.ndarray, np.ndarray, np.ndarr
     return np.array(Ns, float), np.array(G), np.array(err)
 
 
-def _edge_birge(chi2: float, n_points: int, k: int) -> float:
-    """The Birge ratio of a fit of k parameters to n_points (1 where none are left over)."""
-    return _birge(chi2 / (n_points - k)) if n_points > k else 1.0
+def _chi2_per_dof(chi2: float, dof: int) -> float:
+    """chi^2/dof, NaN for a fit with no degree of freedom left (whose `_birge` is then 1)."""
+    return chi2 / dof if dof > 0 else float("nan")
 
 
 def _fit_edge_model(model: str, Ns, G, err) -> dict | None:
-    """One edge model at one depth: parameters, errors, chi^2 (in G), or None if too few N."""
+    """One edge model at one depth: parameters, errors, chi^2 (in G), dof and AIC, or None if
+    too few N."""
     if model == "A N^-b":
         if len(Ns) < 2 or np.any(G <= 0):
             return None
@@ -282,21 +283,22 @@ def _fit_edge_model(model: str, Ns, G, err) -> dict | None:
 
         fit = scipy.optimize.least_squares(residual, start, method="lm")
         J = fit.jac
-        chi2 = float(np.sum(fit.fun ** 2))
-        cov = np.linalg.pinv(J.T @ J) * _edge_birge(chi2, len(Ns), 2) ** 2
+        chi2, dof = float(np.sum(fit.fun ** 2)), len(Ns) - 2
+        cov = np.linalg.pinv(J.T @ J) * _birge(_chi2_per_dof(chi2, dof)) ** 2
         A = float(np.exp(fit.x[0]))
         return {"A": A, "A_err": A * float(np.sqrt(cov[0, 0])), "b": float(fit.x[1]),
-                "b_err": float(np.sqrt(cov[1, 1])), "chi2": chi2, "k": 2}
+                "b_err": float(np.sqrt(cov[1, 1])), "chi2": chi2, "k": 2, "dof": dof, "aic": _aic(chi2, 2)}
     powers = {"h + c/N": (0, 1), "h + c/N + d/N^2": (0, 1, 2)}[model]
     if len(Ns) < len(powers):
         return None
     coef, cov, chi2, _ = _wls(np.stack([Ns ** -p for p in powers], axis=1), G, err)
-    cov = cov * _edge_birge(chi2, len(Ns), len(powers)) ** 2
+    k, dof = len(powers), len(Ns) - len(powers)
+    cov = cov * _birge(_chi2_per_dof(chi2, dof)) ** 2
     names = ("h", "c", "d")
-    out = {"chi2": float(chi2), "k": len(powers)}
-    for k, name in enumerate(names[:len(powers)]):
-        out[name] = float(coef[k])
-        out[f"{name}_err"] = float(np.sqrt(cov[k, k]))
+    out = {"chi2": float(chi2), "k": k, "dof": dof, "aic": _aic(chi2, k)}
+    for n, name in enumerate(names[:k]):
+        out[name] = float(coef[n])
+        out[f"{name}_err"] = float(np.sqrt(cov[n, n]))
     return out
 
 
@@ -322,8 +324,6 @@ def edge_collapse(by_N: dict, report_depths) -> dict:
     for z in depths:
         N_used, G, err = _edge_points(by_N, z)
         fits = {m: f for m in EDGE_MODELS if (f := _fit_edge_model(m, N_used, G, err)) is not None}
-        for f in fits.values():
-            f["dof"] = len(N_used) - f["k"]
         per_depth.append({"z": z, "N_used": N_used.astype(int).tolist(), "shared": z in shared, "fits": fits})
     totals = {}
     for m in EDGE_MODELS:
@@ -407,9 +407,8 @@ def edge_extrapolation(by_N: dict, report_depths, fit_N_max: int = EXTRAPOLATE_F
             continue
         design = np.stack([np.ones(fit_on.sum()), 1.0 / Ns[fit_on]], axis=1)
         coef, cov, chi2, _ = _wls(design, G[fit_on], err[fit_on])
-        n_fit = int(fit_on.sum())
-        cov = cov * _edge_birge(chi2, n_fit, 2) ** 2
-        chi2_dof = chi2 / (n_fit - 2) if n_fit > 2 else float("nan")
+        chi2_dof = _chi2_per_dof(chi2, int(fit_on.sum()) - 2)
+        cov = cov * _birge(chi2_dof) ** 2
         for N, g, e in zip(Ns[~fit_on], G[~fit_on], err[~fit_on]):
             x = np.array([1.0, 1.0 / N])
             predicted, predicted_err = float(x @ coef), float(np.sqrt(x @ cov @ x))
