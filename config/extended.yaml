@@ -52,8 +52,8 @@ cases:
   - {N: 60, p1: 2, p2: 0, F: 1}
   - {N: 80, p1: 2, p2: 0, F: 1}
   # under pressure the quick preset's max_work caps a chain at N = 60 and 80 far below the
-  # sweeps their plans ask (up to 18600 per chain at N = 80 in the second round, ~9.3e6 updates
-  # each), so these two may run longer
+  # sweeps their plans ask (at N = 80 about 1000 sweeps of ~9.3e6 updates, against ~6000
+  # planned), so these two may run longer
   - {N: 60, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
   - {N: 80, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
   # Beyond the paper: P(f) against the stress anisotropy, p1/p2 = 0.75 and 2 (and 1 above)
