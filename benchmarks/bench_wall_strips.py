@@ -40,7 +40,7 @@ def _chain(args):
     setup = _SETUPS[name]
     start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, SeedStage.START)))
     result = run_chain(case, "hitandrun", sweeps, burn_in, 512, 1, chain, start=start, setup=setup)
-    return result, setup.directions.sizes[3]
+    return result, setup.directions.n_strip
 
 
 def main() -> int:
@@ -59,6 +59,8 @@ def main() -> int:
         results = [r for r, _ in out]
         batch_means = np.stack([r.batch_means for r in results])
         verdict = converged(summarise(batch_means, np.stack([r.W_var for r in results]), results[0].batch_size))
+        # the band's load as one observable: its per-sweep variance is not stored, and ones keep
+        # it informative; only R-hat and bulk ESS are read, which come from the batch means
         load = summarise(batch_means[:, :, band].sum(axis=2, keepdims=True), np.ones((CHAINS, 1)),
                          results[0].batch_size)
         cpu = sum(r.cpu_seconds for r in results)
