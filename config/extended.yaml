@@ -12,13 +12,12 @@
 # on every grain (at least `sweeps`, at most `max_sweeps`), every chain continues for that
 # long, and a second round extends the chains of a packing that still misses a target.
 # The preset picks the targets:
-#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 400, capped at 1.2e10 updates per chain
+#   snakemake -j2                          quick: error <= 0.01 on every G, bulk ESS >= 400, capped at 9.6e9 updates per chain
 #   snakemake -j2 --config preset=paper    paper: error <= 0.005 on every G, <= 3% on the collapse values
 results_dir: results/extended
 preset: quick
 
 sampling:             # over the defaults (config/README.md)
-  burn_in: 1024        # the pilot: half burn-in, half the data the plan reads; N = 80 needs the longer one
   seed: 2026
 
 presets:
@@ -48,14 +47,16 @@ cases:
   - {N: 20, p1: 1, p2: 1, F: 10, right_wall: piston}
   # the width check: P = 4N + 1 against the Fig 4 case at P = 2N + 1
   - {N: 20, P: 81, p1: 1, p2: 1, F: 10}
-  # Beyond the paper: the thermodynamic limit (N = 60 and 80)
-  - {N: 60, p1: 2, p2: 0, F: 1}
-  - {N: 80, p1: 2, p2: 0, F: 1}
+  # Beyond the paper: the thermodynamic limit (N = 60 and 80), with pilots twice the default,
+  # as in the runs that measured them: at p2 = 0 the apex's tau reaches ~1000 sweeps at N = 80,
+  # and under pressure the plan reads twice the data (the paper cases take config.yaml's 512)
+  - {N: 60, p1: 2, p2: 0, F: 1, burn_in: 1024}
+  - {N: 80, p1: 2, p2: 0, F: 1, burn_in: 1024}
   # under pressure the quick preset's max_work caps a chain at N = 60 and 80 far below the
   # sweeps their plans ask (at N = 80 about 1000 sweeps of ~9.3e6 updates, against ~6000
   # planned), so these two may run longer
-  - {N: 60, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
-  - {N: 80, p1: 1, p2: 1, F: 10, max_work: 2.4e+11}
+  - {N: 60, p1: 1, p2: 1, F: 10, burn_in: 1024, max_work: 2.4e+11}
+  - {N: 80, p1: 1, p2: 1, F: 10, burn_in: 1024, max_work: 2.4e+11}
   # Beyond the paper: P(f) against the stress anisotropy, p1/p2 = 0.75 and 2 (and 1 above)
   - {N: 20, p1: 0.75, p2: 1, F: 10}
   - {N: 20, p1: 2, p2: 1, F: 10}

@@ -92,6 +92,8 @@ checkpoint plan_extension:
         LAYOUT.log("sample", "{packing}/extension_plan"),
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/extension_plan")
+    # as its packing's chains: a second round starts when they end, not after every other chain
+    priority: chain_priority()
     script:
         "../scripts/plan_extension.py"
 
