@@ -17,8 +17,7 @@ import numpy as np
 from _record import write_record
 
 from hexresponse.case import Case
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import directions, prepare, run_chain
+from hexresponse.samplers import directions, dispersed_start, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 PRESSURE = Case.build(20, 1.0, 1.0, 10.0)
@@ -42,7 +41,7 @@ def _chain(args):
     if widths is not None:
         directions.STRIP_WIDTHS = widths
     setup = prepare(case, sampler, options)
-    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, 3)))
+    start = dispersed_start(case, setup.hull, 1, chain)
     return run_chain(case, sampler, sweeps, burn_in, 1024, 1, chain, start=start, setup=setup, options=options)
 
 

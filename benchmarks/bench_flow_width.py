@@ -20,8 +20,7 @@ from _record import write_record
 from _revision import sampler_module
 
 from hexresponse.case import Case, SeedStage
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import chains, prepare, run_chain
+from hexresponse.samplers import chains, dispersed_start, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 CASES = [(10, 2.0, 0.0, 1.0, "rigid"), (10, 2.0, 0.0, 1.0, "piston"), (20, 2.0, 0.0, 1.0, "piston"),
@@ -34,7 +33,7 @@ def _measure(case: Case, engine, sweeps: int) -> list:
     setup = prepare(case, "hitandrun")
     results = []
     for c in range(4):
-        start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(SEED, c, SeedStage.START)))
+        start = dispersed_start(case, setup.hull, SEED, c)
         burnt = run_chain(case, "hitandrun", 2048, 0, 32, SEED, c, start=start, setup=setup)
         results.append(run_chain(case, "hitandrun", sweeps, 0, 1024, SEED, c, start=burnt.state, setup=setup,
                                  stage=SeedStage.CONTINUATION))

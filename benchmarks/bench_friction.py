@@ -23,8 +23,7 @@ import numpy as np
 from _record import write_record
 
 from hexresponse.case import Case
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import directions, prepare, run_chain
+from hexresponse.samplers import directions, dispersed_start, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -36,7 +35,7 @@ def _measure(case: Case, options: dict, sweeps: int, chains: int) -> dict:
     setup_cpu = time.process_time() - cpu0
     results = []
     for k in range(chains):
-        start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, k, 3)))
+        start = dispersed_start(case, setup.hull, 1, k)
         results.append(run_chain(case, "hitandrun", sweeps, sweeps // 10, 256, 1, k, start=start, setup=setup))
     cpu = sum(r.cpu_seconds for r in results)
     summary = summarise(np.stack([r.batch_means for r in results]), np.stack([r.W_var for r in results]),

@@ -29,8 +29,7 @@ import numpy as np
 from _record import with_recorded_rows, write_record
 
 from hexresponse.case import Case, SeedStage
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import prepare, run_chain
+from hexresponse.samplers import dispersed_start, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
@@ -51,7 +50,7 @@ def _chain(args):
     sampler, options = SAMPLERS[name]
     case = Case.build(N, *REGIMES[regime])
     setup = prepare(case, sampler)
-    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(SEED, chain, SeedStage.START)))
+    start = dispersed_start(case, setup.hull, SEED, chain)
     burnt = run_chain(case, sampler, burn_in, 0, 32, SEED, chain, start=start, setup=setup, options=options)
     measured = run_chain(case, sampler, sweeps, 0, 1024, SEED, chain, start=burnt.state, setup=setup,
                          stage=SeedStage.CONTINUATION, options=options)

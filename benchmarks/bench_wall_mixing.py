@@ -22,8 +22,7 @@ import numpy as np
 from _record import write_record
 
 from hexresponse.case import Case
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import prepare, run_chain
+from hexresponse.samplers import dispersed_start, prepare, run_chain
 from hexresponse.samplers.directions import (
     FLOW_FRAME_SCALES,
     FLOW_RATES,
@@ -107,7 +106,7 @@ SETUP = None
 
 
 def _pilot(chain):
-    start = dispersed_point(SETUP.hull, np.random.default_rng(CASE.seed_sequence(SEED, chain, 3)))
+    start = dispersed_start(CASE, SETUP.hull, SEED, chain)
     return run_chain(CASE, "hitandrun", 32, BURN_IN, 32, SEED, chain, setup=SETUP, start=start).state
 
 

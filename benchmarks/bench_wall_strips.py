@@ -20,9 +20,8 @@ from concurrent.futures import ProcessPoolExecutor
 import numpy as np
 from _record import write_record
 
-from hexresponse.case import Case, SeedStage
-from hexresponse.feasibility import dispersed_point
-from hexresponse.samplers import directions, prepare, run_chain
+from hexresponse.case import Case
+from hexresponse.samplers import directions, dispersed_start, prepare, run_chain
 from hexresponse.statistics import converged, summarise
 
 # name: the WIDE_STRIP_FRACTION it runs with
@@ -38,7 +37,7 @@ def _chain(args):
     if name not in _SETUPS:           # one setup per variant and worker process
         _SETUPS[name] = prepare(case, "hitandrun")
     setup = _SETUPS[name]
-    start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(1, chain, SeedStage.START)))
+    start = dispersed_start(case, setup.hull, 1, chain)
     result = run_chain(case, "hitandrun", sweeps, burn_in, 512, 1, chain, start=start, setup=setup)
     return result, setup.directions.n_strip
 

@@ -22,9 +22,8 @@ from _record import write_record
 
 from hexresponse.case import Case, SeedStage
 from hexresponse.chain_files import sample_chain
-from hexresponse.feasibility import dispersed_point
 from hexresponse.merge import merge_chains
-from hexresponse.samplers import default_sampler, prepare
+from hexresponse.samplers import default_sampler, dispersed_start, prepare
 
 P2 = [1.0, 0.3, 0.1, 0.03, 1e-2, 1e-3, 1e-4, 1e-6, 1e-9, 0.0]
 
@@ -33,9 +32,8 @@ def _chains(case: Case, sampler: str, sweeps: int, chains: int) -> list:
     setup = prepare(case, sampler)
     out = []
     for chain in range(chains):
-        rng = np.random.default_rng(case.seed_sequence(0, chain, SeedStage.START))
         pilot = sample_chain(case, sampler, sweeps // 10, 0, 32, 0, chain, setup=setup,
-                             start=dispersed_point(setup.hull, rng))
+                             start=dispersed_start(case, setup.hull, 0, chain))
         out.append(sample_chain(case, sampler, sweeps, 0, 128, 0, chain, setup=setup, stage=SeedStage.CONTINUATION,
                                 start=pilot["state"].values))
     return out

@@ -19,13 +19,11 @@ import sys
 from contextlib import contextmanager
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import xarray as xr
 
 from .case import Case, SeedStage
 from .chain_files import chain_summary, join_extension, sample_chain, summary_dataset
-from .feasibility import dispersed_point
 from .figure_registry import FIGURES
 from .grid import PILOT_BATCHES, ChainSpec, Run
 from .io import (
@@ -41,7 +39,7 @@ from .io import (
 from .layout import Layout
 from .merge import merge_chains
 from .planning import ExtensionPlan, plan_extension, plan_first_round
-from .samplers import load_setup, prepare, run_chain, save_setup
+from .samplers import dispersed_start, load_setup, prepare, run_chain, save_setup
 
 # The grid's jobs import `analysis`, `claims` and `figures` where they run: every chain job loads
 # this module, and those (with scipy.optimize and matplotlib) would add seconds to each of them.
@@ -95,13 +93,11 @@ def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) ->
 
 
 def _pilot(spec: ChainSpec, chain: int, stored) -> xr.Dataset:
-    """Chain `chain`'s pilot: burn_in sweeps from a dispersed start (a random point far from the
-    centre, different per chain, so that R-hat sees a mode the burn-in did not forget); it
-    burns the chain in and, with the other pilots, plans its length. It depends on its own
+    """Chain `chain`'s pilot: burn_in sweeps from its dispersed start (`samplers.dispersed_start`);
+    it burns the chain in and, with the other pilots, plans its length. It depends on its own
     index only, so it is the same whichever job runs it."""
-    rng = np.random.default_rng(spec.case.seed_sequence(spec.seed, chain, SeedStage.START))
     return sample_chain(spec.case, spec.sampler, spec.burn_in, 0, PILOT_BATCHES, spec.seed, chain, quiet=False,
-                        setup=stored, start=dispersed_point(stored.hull, rng))
+                        setup=stored, start=dispersed_start(spec.case, stored.hull, spec.seed, chain))
 
 
 def pilots_job(spec: ChainSpec, chains: int, setup: str, out: str) -> None:

@@ -8,8 +8,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..case import Case
-from ..feasibility import Hull
+from ..case import Case, SeedStage
+from ..feasibility import Hull, dispersed_point
 from ..forces import FORCE_BINS, force_classes, force_histogram
 from .base import Engine, SamplerError, balance_scale, seed_kernel_rng
 from .hitandrun import HitAndRunEngine
@@ -111,6 +111,27 @@ def _in_units(setup: Setup, case: Case, unit: float) -> Setup:
     """The setup of `case` in its loads' unit: the hull's interior point divided by it (exact)."""
     hull = setup.hull
     return Setup(Hull(case.system, hull.positive, hull.interior / unit, hull.margin / unit), setup.directions)
+
+
+def dispersed_start(case: Case, hull: Hull, seed: int, chain: int) -> np.ndarray:
+    """Chain `chain`'s start: a random state far from the centre (`feasibility.dispersed_point`),
+    different per chain, so that R-hat sees a mode the burn-in did not forget.
+
+    Parameters
+    ----------
+    case : Case
+        The packing.
+    hull : Hull
+        Its hull (`Setup.hull`).
+    seed, chain : int
+        The user seed and the chain index; the stream is the chain's `SeedStage.START` one.
+
+    Returns
+    -------
+    ndarray, shape (n_variables,)
+        A balanced state with every positive force > 0.
+    """
+    return dispersed_point(hull, np.random.default_rng(case.seed_sequence(seed, chain, SeedStage.START)))
 
 
 def sampling_problems(sweeps: int, batches: int, burn_in: int, chains: int, min_chains: int = 1) -> list[str]:
