@@ -282,6 +282,11 @@ def test_the_cluster_grid_plans_n160_with_resources_and_a_budget_before_anything
     # longest first: the largest packing's setup has the highest priority of every setup
     setups = {packing: float(priority) for rule, packing, priority, _, _ in jobs if rule.startswith("prepare_")}
     assert max(setups, key=setups.get).startswith("N160_P321_p1-1_p2-1")
+    # a second round's plan runs as soon as its packing's chains end: it takes their priority
+    chains = {packing: float(priority) for rule, packing, priority, _, _ in jobs if rule == "sample_chain"}
+    plans = dict(re.findall(r"checkpoint plan_extension:\n(?:(?!rule |checkpoint ).*\n)*?"
+                            r"\s+wildcards: packing=(\S+)\n\s+priority: (\S+)\n", text))
+    assert plans.keys() == chains.keys() and all(float(plans[k]) == chains[k] > 0 for k in chains)
 
 
 @pytest.mark.parametrize("config", [CI, PAPER], ids=["ci", "paper"])
