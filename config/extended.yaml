@@ -48,8 +48,9 @@ cases:
   # the width check: P = 4N + 1 against the Fig 4 case at P = 2N + 1
   - {N: 20, P: 81, p1: 1, p2: 1, F: 10}
   # Beyond the paper: the thermodynamic limit (N = 60 and 80), with pilots twice the default,
-  # as in the runs that measured them: at p2 = 0 the apex's tau reaches ~1000 sweeps at N = 80,
-  # and under pressure the plan reads twice the data (the paper cases take config.yaml's 512)
+  # as in the runs that measured them: at p2 = 0 the worst grain's tau is ~150 sweeps at N = 80
+  # (record scaling), and under pressure the plan reads twice the data (the paper cases take
+  # config.yaml's 512)
   - {N: 60, p1: 2, p2: 0, F: 1, burn_in: 1024}
   - {N: 80, p1: 2, p2: 0, F: 1, burn_in: 1024}
   # under pressure the quick preset's max_work caps a chain at N = 60 and 80 far below the
