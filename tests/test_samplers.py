@@ -12,7 +12,7 @@ from hexresponse.case import Case
 from hexresponse.exact import exact_response
 from hexresponse.feasibility import dispersed_point
 from hexresponse.io import OtherVersion
-from hexresponse.samplers import SamplerError, run_chain
+from hexresponse.samplers import SamplerError, dispersed_start, run_chain
 from hexresponse.statistics import summarise
 
 TINY_CASES = [
@@ -545,7 +545,7 @@ def test_hitandrun_mixes_the_apex_at_p2_zero(wall):
     setup = prepare(case, "hitandrun")
     chains = []
     for c in range(4):
-        start = dispersed_point(setup.hull, np.random.default_rng(case.seed_sequence(5, c, 3)))
+        start = dispersed_start(case, setup.hull, 5, c)
         burnt = run_chain(case, "hitandrun", 1024, 0, 32, 5, c, start=start, setup=setup)
         chains.append(run_chain(case, "hitandrun", 2048, 0, 256, 5, c, start=burnt.state, setup=setup, stage=1))
     s = summarise(np.stack([r.batch_means for r in chains]), np.stack([r.W_var for r in chains]),
