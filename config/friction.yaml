@@ -9,8 +9,12 @@
 # N = 10 for the limit mu -> 0+, against mu = 0.
 # At p2 = 0 the reaction exchanges make mu <= 0.5 cheap to mix (docs/performance.md, friction):
 # at N = 20 four times the quick preset's work cap lets them converge (about 2 CPU minutes a
-# chain). Above tan 30 degrees (mu = 1 and 1000) the top row's load split is not mixed at p2 = 0,
-# and those cases stop at the cap, marked NOT CONVERGED (docs/statistics.md).
+# chain). Above tan 30 degrees (mu = 1 and 1000) the top row carries load sideways, and the
+# billiard flow mixes it (docs/statistics.md). At mu = 1 its contacts slide, and the flow runs up
+# to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so a 128-sweep pilot
+# does, and a chain needs about 400 sweeps of 0.3 CPU s, so that case gets 2.5 times the cap
+# (about 820 sweeps); at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
+# At mu = 1000 nothing slides, and the flow is cheap at every N.
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
@@ -18,7 +22,7 @@ extra_cases:
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.1}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, max_work: 2.4e+10}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}

@@ -4,6 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from hexresponse.case import Case
+from hexresponse.cost import SIDEWAYS_FLOW_LAYERS, frictional_flows
 from hexresponse.exact import exact_response
 from hexresponse.feasibility import (
     _hinged_rows,
@@ -185,13 +186,18 @@ def test_a_start_state_is_judged_by_the_terms_that_cancel_not_the_loads():
                 run_chain(case, "hitandrun", 8, 0, 8, 1, 0, start=start, setup=setup)
 
 
-def test_frictional_chains_flow_under_pressure_only():
-    """The billiard flow, which the exact tests above check under pressure, runs there and not at p2 = 0."""
-    for p1, p2, F, flows in ((1.0, 1.0, 3.0, True), (2.0, 0.0, 1.0, False)):
-        case = Case.build(3, p1, p2, F, mu=0.5)
+def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
+    """The billiard flow, which the exact tests above check under pressure and at p2 = 0 with mu = 1,
+    runs there, and not at p2 = 0 below tan 30 degrees, where the light cone holds."""
+    for p1, p2, F, mu, flows in ((1.0, 1.0, 3.0, 0.5, True), (2.0, 0.0, 1.0, 0.5, False),
+                                 (2.0, 0.0, 1.0, 0.58, True), (2.0, 0.0, 1.0, 1000.0, True)):
+        case = Case.build(3, p1, p2, F, mu=mu)
         setup = prepare(case, "hitandrun")
         reflections = run_chain(case, "hitandrun", 8, 0, 8, 1, 0, setup=setup).extra["flow_reflections"]
         assert (setup.directions.flow[0] > 0) == flows and (reflections > 0) == flows, case.describe()
+    # past SIDEWAYS_FLOW_LAYERS the flow's reflections (~e^(N/2)) cost more than a machine has
+    assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
+    assert frictional_flows(1.0, 1.0, 80)
 
 
 @pytest.mark.parametrize("p2, F", [(0.0, 1.0), (1.0, 3.0)])

@@ -553,19 +553,20 @@ def test_hitandrun_mixes_the_apex_at_p2_zero(wall):
     assert np.nanmin(s.ess_bulk[s.informative]) > 100
 
 
-@pytest.mark.parametrize("N,p2,wall", [(10, 0.0, "piston"), (16, 0.0, "rigid"), (10, 1.0, "rigid")])
-def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall):
+@pytest.mark.parametrize("N,p2,wall,mu", [(10, 0.0, "piston", 0.0), (16, 0.0, "rigid", 0.0), (10, 1.0, "rigid", 0.0),
+                                         (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0)])
+def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall, mu):
     """`max_work` caps chains by the engine's work estimate, so the flow's expected reflections
-    (`billiard.reflection_rate`: constant under pressure, ~N at p2 = 0) must follow what a chain
-    does, within a factor 2 either way."""
+    (`billiard.reflection_rate`: constant under pressure, ~N at p2 = 0, ~e^(N/2) there with
+    friction above tan 30 degrees) must follow what a chain does, within a factor 2 either way."""
     from hexresponse.samplers import prepare
     from hexresponse.samplers.billiard import reflection_rate
-    case = Case.build(N, 2.0 if p2 == 0 else 1.0, p2, 1.0 if p2 == 0 else 10.0, right_wall=wall)
+    case = Case.build(N, 2.0 if p2 == 0 else 1.0, p2, 1.0 if p2 == 0 else 10.0, right_wall=wall, mu=mu)
     setup = prepare(case, "hitandrun")
-    result = run_chain(case, "hitandrun", 512, 0, 32, 1, 0, setup=setup)  # the count covers every sweep run
+    result = run_chain(case, "hitandrun", 128 if mu else 512, 0, 32, 1, 0, setup=setup)  # the count covers every sweep
     n_vars = int(setup.hull.positive.sum())
     flow_time = setup.directions.flow[0]
-    expected = reflection_rate(case.p2, case.N) * n_vars * flow_time
+    expected = reflection_rate(case.p2, case.N, case.mu) * n_vars * flow_time
     measured = result.extra["flow_reflections"] / result.sweeps
     assert 0.5 < measured / expected < 2.0
 

@@ -18,10 +18,12 @@ is a budget.
 """
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass
 
 from .case import Case
+from .feasibility import light_cone_holds
 
 BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
 BYTES_PER_ENTRY = 8.0
@@ -70,18 +72,37 @@ FRICTION_FACTORS = (2.0, 2.0, 10.0)
 # friction's flow against the frictionless one: twice the forces, each reflecting about twice as
 # often (rounded up from N = 20 under pressure: benchmarks/records/friction_moves_N20.json)
 FRICTION_FLOW_FACTOR = 4.0
+# At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
+# flow reflects off those small forces ever more often: e^(N/2) per contact per unit time
+# (`billiard.reflection_rate`), 0.32 CPU s a sweep at N = 10, 1.9 s at N = 12 and 11 s at N = 14 at
+# mu = 1 (benchmarks/records/sideways_reflections.json). The flow runs up to this many layers;
+# the budget below is 1.5 times the N = 10 sweep, scaled by the reflections and by a Gram column
+# (~N^3.4 in all).
+SIDEWAYS_FLOW_LAYERS = 12
+SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
+# Without sliding (mu >= NO_SLIDING_MU) no contact of the tail reaches its cone's edge, and the flow
+# reflects ~1.5 times per force per unit time at every N (mu = 1000, N = 4 to 14), so it runs at
+# every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's under
+# pressure (a sweep of 3 ms at N = 10 and 29 ms at N = 20, against that flow's 0.08 and 0.65 ms:
+# benchmarks/records/friction_sideways_flow.json and friction_no_sliding_N20.json). Between
+# mu = 1 and 1000 it is unmeasured: below NO_SLIDING_MU the sliding law holds.
+NO_SLIDING_MU = 100.0
+NO_SLIDING_FLOW_FACTOR = 50.0
 
 
-def frictional_flows(p2: float) -> bool:
-    """Whether frictional hit-and-run flows: under pressure only (`samplers.directions.frictional_flow`
-    takes its flow from this; docs/performance.md, friction)."""
-    return p2 > 0
+def frictional_flows(p2: float, mu: float, N: int) -> bool:
+    """Whether frictional hit-and-run flows: under pressure; and at p2 = 0 where the light cone
+    breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at
+    every N without sliding (mu >= NO_SLIDING_MU) and up to SIDEWAYS_FLOW_LAYERS with it, past
+    which the reflections off the sliding contacts cost more than a machine has
+    (`samplers.directions.frictional_flow` takes its flow from this; docs/performance.md, friction)."""
+    return p2 > 0 or (not light_cone_holds(mu) and (mu >= NO_SLIDING_MU or N <= SIDEWAYS_FLOW_LAYERS))
 
 
 def flows(case: Case, sampler: str) -> bool:
     """Whether the chains of `case` end each sweep with the billiard flow: hit-and-run without
     friction, and with friction where `frictional_flows`."""
-    return sampler == "hitandrun" and (not case.mu or frictional_flows(case.p2))
+    return sampler == "hitandrun" and (not case.mu or frictional_flows(case.p2, case.mu, case.N))
 
 
 def n_grains(N: int, P: int) -> int:
@@ -166,7 +187,13 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
         else:
             flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
         factor = FRICTION_FLOW_FACTOR if case.mu else 1.0
-        sweep_seconds += factor * _power_law(flow, N) * (P / (2 * N + 1)) ** 2
+        if case.mu and case.p2 == 0 and case.mu < NO_SLIDING_MU:   # sliding (`frictional_flows`)
+            flow_seconds = SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
+        elif case.mu and case.p2 == 0:
+            flow_seconds = NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N)
+        else:
+            flow_seconds = factor * _power_law(flow, N)
+        sweep_seconds += flow_seconds * (P / (2 * N + 1)) ** 2
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
                         friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
                         sweep_seconds * longest_chain, chains)

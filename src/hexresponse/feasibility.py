@@ -279,6 +279,13 @@ def _hinged_rows(system: ForceSystem, carried: np.ndarray, kappa: float) -> np.n
     return y.ravel()
 
 
+def light_cone_holds(mu: float) -> bool:
+    """Whether, at p2 = 0, the grains outside the load's downward triangle carry nothing: without
+    friction and below tan 30 degrees (docs/model.md, "The light cone survives friction below
+    tan 30 degrees"). From there the top row carries load sideways."""
+    return mu < 1 / SQRT3
+
+
 def light_cone_hull(system: ForceSystem) -> Hull | None:
     """With friction mu < tan 30 degrees and p2 = 0: the frictionless hull, proven without an LP.
 
@@ -296,7 +303,7 @@ def light_cone_hull(system: ForceSystem) -> Hull | None:
     factor kappa < 1 - 4 mu / (sqrt3 + mu) per layer (0.10 at mu = 0.5), so it spans kappa^N,
     1e-20 at N = 20, and the failures' onsets fit an LP dual that must do the same."""
     mu, ld = system.mu, system.loads
-    if not mu or ld.p2 != 0 or mu >= 1 / SQRT3:
+    if not mu or ld.p2 != 0 or not light_cone_holds(mu):
         return None
     frictionless, carried, positive = light_cone_support(system)
     kappa_max = 1.0 - 4.0 * mu / (SQRT3 + mu)

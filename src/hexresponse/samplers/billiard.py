@@ -40,11 +40,14 @@ gain (docs/performance.md, "Billiard flow").
 """
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numba
 import numpy as np
 import scipy.sparse as sp
+
+from ..cost import NO_SLIDING_MU
 
 # Reflections per contact per unit flow time under pressure with the default frame, the same at
 # every N (its forces are ~p). At p2 = 0 the forces of the load's cone are ~F/N, so the same flow
@@ -54,6 +57,14 @@ import scipy.sparse as sp
 # Together they give the flow's share of a sweep's work, in chord updates.
 REFLECTIONS_PER_CONTACT = 0.45
 REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
+# With friction at p2 = 0 above tan 30 degrees the load row 0 carries sideways decays along it,
+# and the flow reflects off its small forces: SIDEWAYS_REFLECTIONS x e^(N/2) per contact per unit
+# time (15, 45, 120, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
+# benchmarks/records/sideways_reflections.json).
+SIDEWAYS_REFLECTIONS = 2.07
+# Without sliding (mu >= cost.NO_SLIDING_MU) no contact sits at its cone's edge: 1.4-1.7 at mu = 1000
+# from N = 4 to 14, flat (benchmarks/records/sideways_reflections.json, like the line above).
+NO_SLIDING_REFLECTIONS = 1.6
 SCAN_COST = 0.3
 # With the frame's Gram matrix (`gram`) a reflection instead updates each force of G's column at
 # the contact, once: GRAM_ENTRY_COST per non-zero puts the two kernels' work per reflection in the
@@ -113,10 +124,16 @@ def width_scale(chords: np.ndarray, width: float) -> np.ndarray:
     return np.minimum(1.0, chords / width) ** 2
 
 
-def reflection_rate(p2: float, N: int) -> float:
+def reflection_rate(p2: float, N: int, mu: float = 0.0) -> float:
     """Reflections per contact per unit flow time expected for a packing of N layers: constant
-    under pressure, growing as N at p2 = 0 (the comment at REFLECTIONS_PER_CONTACT)."""
-    return REFLECTIONS_PER_CONTACT if p2 > 0 else REFLECTIONS_PER_CONTACT_PER_LAYER * N
+    under pressure, growing as N at p2 = 0 without friction, and with friction (where it flows
+    there, above tan 30 degrees) as e^(N/2) while the tail's contacts slide, constant without
+    sliding (the comments at REFLECTIONS_PER_CONTACT, SIDEWAYS_REFLECTIONS and NO_SLIDING_REFLECTIONS)."""
+    if p2 > 0:
+        return REFLECTIONS_PER_CONTACT
+    if not mu:
+        return REFLECTIONS_PER_CONTACT_PER_LAYER * N
+    return NO_SLIDING_REFLECTIONS if mu >= NO_SLIDING_MU else SIDEWAYS_REFLECTIONS * math.exp(N / 2)
 
 
 def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT, gram: Gram | None = None) -> int:

@@ -22,7 +22,8 @@ Wheels, patches and the complement span the null space, which makes the sampler 
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
 (`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
 mixing, `billiard`, its rows lengthened by kind, `FLOW_FRAME_SCALES`; with friction
-`FRICTION_RATES` and no flow at p2 = 0, and under pressure the frictionless rates and flow). Built
+`FRICTION_RATES` at p2 = 0, with the flow from mu = tan 30 degrees (`frictional_flow`), and under
+pressure the frictionless rates and flow). Built
 once per packing (about 7 s at N = 40, 46 s at N = 80) and stored by `setups`.
 """
 from __future__ import annotations
@@ -512,14 +513,16 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     without top pressure, where they pay; and the dense complement of the patch modes' span in
     the null space, so that the set spans it and the sampler is exact.
 
-    At p2 = 0 the default is the exchanges, FRICTION_RATES and no flow; under pressure it is
-    the frictionless one: the billiard flow (WALL_FLOW, FLOW_FRAME_SCALES) over the patches, V
-    and strip modes, with FLOW_RATES' chords. `rates` and `flow` override the defaults."""
+    At p2 = 0 the default is the exchanges and FRICTION_RATES, with the billiard flow (WALL_FLOW,
+    FLOW_FRAME_SCALES) over the patches, V, strip and exchange modes from mu = tan 30 degrees
+    (`frictional_flow`) and none below; under pressure it is the frictionless one: that flow over
+    the patches, V and strip modes, with FLOW_RATES' chords. `rates` and `flow` override the
+    defaults."""
     system = hull.system
     if with_exchange_modes is None:
         with_exchange_modes = system.loads.p2 == 0
     if flow is None:
-        flow = frictional_flow(system.loads.p2)
+        flow = frictional_flow(system.loads.p2, system.mu, system.packing.N)
     if rates is None:
         rates = FRICTION_RATES if with_exchange_modes else (FLOW_RATES if flow[0] > 0 else FRICTION_PRESSURE_RATES)
     pos = np.flatnonzero(hull.positive)
@@ -545,14 +548,16 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
                         FLOW_FRAME_SCALES if flow[0] > 0 else UNSCALED_FRAME)
 
 
-def frictional_flow(p2: float) -> tuple[float, float]:
+def frictional_flow(p2: float, mu: float, N: int) -> tuple[float, float]:
     """The frictional set's default billiard flow: the frictionless one (WALL_FLOW) under pressure,
     where it carries the wall mode as without friction (2.2x and 6.2x the worst grain's ESS per CPU
-    second at N = 20, mu = 0.3 and 1: benchmarks/records/friction_moves_N20.json); none at
-    p2 = 0, where the slow modes are the reaction trade, which the exchanges move, and the top
-    row's load split, which no linear move mixes (docs/statistics.md). The rule is
+    second at N = 20, mu = 0.3 and 1: benchmarks/records/friction_moves_N20.json), and at p2 = 0
+    from mu = tan 30 degrees, where the top row's load split decays along the row as a whole and
+    no chord moves it (docs/statistics.md): at every N without sliding, and up to
+    `cost.SIDEWAYS_FLOW_LAYERS` where the contacts slide; none at p2 = 0 below tan 30 degrees,
+    where the slow mode is the reaction trade, which the exchanges move. The rule is
     `cost.frictional_flows`, which the cost model reads too."""
-    return WALL_FLOW if frictional_flows(p2) else NO_FLOW
+    return WALL_FLOW if frictional_flows(p2, mu, N) else NO_FLOW
 
 
 def _normal_tangential_basis(system, pos: np.ndarray) -> sp.csr_matrix:

@@ -185,7 +185,8 @@ class HitAndRunEngine:
             # past cost.GRAM_LIMIT_MB the chain flows without it (`billiard._flow`)
             self.gram = gram(fr, GRAM_LIMIT_MB * 2 ** 20 / GRAM_BYTES_PER_ENTRY)
             slowed = p2_zero_frame_scale(case) if case.p2 == 0 else 1.0   # reflections follow the speed
-            self.work_per_sweep += flow_work(fr, flow_time, slowed * reflection_rate(case.p2, case.N), self.gram)
+            self.work_per_sweep += flow_work(fr, flow_time, slowed * reflection_rate(case.p2, case.N, case.mu),
+                                             self.gram)
 
     def sweep(self, n_sweeps, batch_size, batch_sum, sum_sq):
         if self.directions.n_directions == 0:
