@@ -3,8 +3,9 @@
 Run by hand:  .venv/bin/python benchmarks/bench_friction.py [--N 10] [--sweeps 8000] [--chains 4]
                   [--regimes "p2 = 0" pressure] [--mu 0.3 1] [--directions LABEL ...] [--name NAME]
 For each regime (p2 = 0: p1 = 2, F = 1; pressure: p1 = p2 = 1, F = 10) and mu in (0, 0.3, 1),
-and for friction: local patches, the embedded frictionless V and strip modes and the reaction
-exchanges, with the wall group twice per sweep (the default at p2 = 0) and 4x, and in the
+and for friction: the default set of the regime and mu (`frictional_direction_set`); local
+patches, the embedded frictionless V and strip modes and the reaction exchanges, with the wall
+group twice per sweep (the default at p2 = 0, without the flow below tan 30 degrees) and 4x, and in the
 billiard flow of the frictionless sampler; the same without the exchanges, with that flow (the
 default under pressure), with the strips 4x per sweep and no flow, and every direction once
 (the set before either choice); and local patches alone (--directions picks some by label), it runs
@@ -62,7 +63,8 @@ def main() -> int:
     before = {"with_exchange_modes": False, "rates": directions.ONCE_EACH_RATES, **still}
     wall_4x = directions.FRICTION_RATES[:3] + (4.0,) + directions.FRICTION_RATES[4:]
     flowing = {"with_exchange_modes": False, "rates": directions.FLOW_RATES, "flow": directions.WALL_FLOW}
-    sets = (("exchanges, wall 2x", {"with_exchange_modes": True, "rates": directions.FRICTION_RATES, **still}),
+    sets = (("default", {}),
+            ("exchanges, wall 2x", {"with_exchange_modes": True, "rates": directions.FRICTION_RATES, **still}),
             ("exchanges, wall 4x", {"with_exchange_modes": True, "rates": wall_4x, **still}),
             ("exchanges, flow", {**flowing, "with_exchange_modes": True}),
             ("no exchanges, flow", flowing),
