@@ -1,12 +1,14 @@
 """The frictional flow at p2 = 0 above tan 30 degrees: its reflections and its cost against N.
 
 Run by hand:  .venv/bin/python benchmarks/bench_sideways_reflections.py [--N 4 6 8 10 12 14]
-                  [--mu 1 1000] [--sweeps 4]
+                  [--mu 1 1000] [--sweeps 4] [--min-seconds 2]
 
 The load that row 0 carries sideways decays along the row, and the billiard flow reflects off
 those small forces. For each N (p1 = 2, F = 1, the rigid wall) one chain of the default set
 (the exchanges and the flow) runs `sweeps` sweeps after as many of burn-in from a dispersed
-start, and the record gives the reflections per sweep, per contact (reduced variable) per unit
+start, or more where `cost.estimate` puts them under `min_seconds` (so that a chain's fixed
+cost, its first call and, at mu = 1000, its pull-backs onto A f = b, stays small), and the
+record gives the reflections per sweep, per contact (reduced variable) per unit
 flow time beside `billiard.reflection_rate`, per mu,, and the CPU seconds per sweep beside
 `cost.estimate`'s budget: what `cost.SIDEWAYS_FLOW_LAYERS` and the two coefficients rest on.
 The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run it.
@@ -14,6 +16,7 @@ The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run i
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -29,7 +32,9 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--N", nargs="+", type=int, default=[4, 6, 8, 10, 12, 14])
     parser.add_argument("--mu", nargs="+", type=float, default=[1.0, 1000.0])
-    parser.add_argument("--sweeps", type=int, default=4)
+    parser.add_argument("--sweeps", type=int, default=4, help="the fewest sweeps a chain runs")
+    parser.add_argument("--min-seconds", type=float, default=2.0,
+                        help="the CPU seconds a chain runs at least, estimated")
     args = parser.parse_args()
     flowing = {"flow": directions.WALL_FLOW}   # past SIDEWAYS_FLOW_LAYERS too
     warm = Case.build(2, 2.0, 0.0, 1.0, mu=args.mu[0])   # numba's compilation out of the first row
@@ -38,22 +43,24 @@ def main() -> int:
     for mu, N in ((mu, N) for mu in args.mu for N in args.N):
         case = Case.build(N, 2.0, 0.0, 1.0, mu=mu)
         setup = prepare(case, "hitandrun", flowing)
-        cpu0 = time.process_time()
-        result = run_chain(case, "hitandrun", args.sweeps, args.sweeps, args.sweeps, 1, 0,
-                           start=dispersed_start(case, setup.hull, 1, 0), setup=setup)
-        seconds = (time.process_time() - cpu0) / (2 * args.sweeps)
-        n_vars = int(setup.hull.positive.sum())
-        per_sweep = result.extra["flow_reflections"] / (2 * args.sweeps)
-        rate = per_sweep / (n_vars * setup.directions.flow[0])
         budget = estimate(case, "hitandrun", 1, 1, 1).sweep_seconds
-        row = [mu, N, n_vars, round(per_sweep), round(rate, 1), round(reflection_rate(0.0, N, mu), 1),
+        sweeps = max(args.sweeps, math.ceil(args.min_seconds / (2 * budget)))
+        cpu0 = time.process_time()
+        result = run_chain(case, "hitandrun", sweeps, sweeps, sweeps, 1, 0,
+                           start=dispersed_start(case, setup.hull, 1, 0), setup=setup)
+        seconds = (time.process_time() - cpu0) / (2 * sweeps)
+        n_vars = int(setup.hull.positive.sum())
+        per_sweep = result.extra["flow_reflections"] / (2 * sweeps)
+        rate = per_sweep / (n_vars * setup.directions.flow[0])
+        row = [mu, N, n_vars, 2 * sweeps, round(per_sweep), round(rate, 1), round(reflection_rate(0.0, N, mu), 1),
                round(seconds, 4), float(f"{budget:.3g}")]
         print(row, flush=True)
         table.append(row)
-    write_record("sideways_reflections", ["mu", "N", "forces", "reflections per sweep", "per force per unit time",
-                                          "reflection_rate", "CPU s per sweep", "cost.estimate s per sweep"],
-                 table, f"The frictional flow at p2 = 0 (p1 = 2, F = 1, rigid wall): one chain of "
-                 f"{args.sweeps} sweeps after {args.sweeps} of burn-in from a dispersed start, per N; the model "
+    write_record("sideways_reflections", ["mu", "N", "forces", "sweeps", "reflections per sweep",
+                                          "per force per unit time", "reflection_rate", "CPU s per sweep",
+                                          "cost.estimate s per sweep"],
+                 table, "The frictional flow at p2 = 0 (p1 = 2, F = 1, rigid wall): one chain per N "
+                 "from a dispersed start, its sweeps half burn-in; the model "
                  "columns are billiard.reflection_rate and cost.estimate's budget, which is its estimate where the "
                  "pipeline flows (N <= cost.SIDEWAYS_FLOW_LAYERS) and the chords' alone past it")
     return 0
