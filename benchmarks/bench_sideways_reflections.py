@@ -23,7 +23,7 @@ import time
 from _record import write_record
 
 from hexresponse.case import Case
-from hexresponse.cost import estimate
+from hexresponse.cost import estimate, flows
 from hexresponse.samplers import directions, dispersed_start, prepare, run_chain
 from hexresponse.samplers.billiard import reflection_rate
 
@@ -44,7 +44,10 @@ def main() -> int:
         case = Case.build(N, 2.0, 0.0, 1.0, mu=mu)
         setup = prepare(case, "hitandrun", flowing)
         budget = estimate(case, "hitandrun", 1, 1, 1).sweep_seconds
-        sweeps = max(args.sweeps, math.ceil(args.min_seconds / (2 * budget)))
+        # past SIDEWAYS_FLOW_LAYERS the budget is the chords' alone, which would ask for hours
+        sweeps = args.sweeps
+        if flows(case, "hitandrun"):
+            sweeps = max(sweeps, math.ceil(args.min_seconds / (2 * budget)))
         cpu0 = time.process_time()
         result = run_chain(case, "hitandrun", sweeps, sweeps, sweeps, 1, 0,
                            start=dispersed_start(case, setup.hull, 1, 0), setup=setup)
