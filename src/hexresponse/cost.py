@@ -74,17 +74,17 @@ FRICTION_FACTORS = (2.0, 2.0, 10.0)
 FRICTION_FLOW_FACTOR = 4.0
 # At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
 # flow reflects off those small forces ever more often: e^(N/2) per contact per unit time
-# (`billiard.reflection_rate`), 0.32 CPU s a sweep at N = 10, 1.9 s at N = 12 and 11 s at N = 14 at
-# mu = 1 (benchmarks/records/sideways_reflections.json). The flow runs up to this many layers;
-# the budget below is 1.5 times the N = 10 sweep, scaled by the reflections and by a Gram column
-# (~N^3.4 in all).
+# (`billiard.reflection_rate`), about 0.3 CPU s a sweep at N = 10, 2 s at N = 12 and 11 s at
+# N = 14 at mu = 1 (benchmarks/records/sideways_reflections.json). The flow runs up to this many
+# layers; the budget below is 1.5 times the N = 10 sweep, scaled by the reflections and by a Gram
+# column (~N^3.4 in all).
 SIDEWAYS_FLOW_LAYERS = 12
 SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
 # Without sliding (mu >= NO_SLIDING_MU) no contact of the tail reaches its cone's edge, and the flow
 # reflects ~1.5 times per force per unit time at every N (mu = 1000, N = 4 to 14), so it runs at
 # every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's under
-# pressure (a sweep of 3 ms at N = 10 and 29 ms at N = 20, against that flow's 0.08 and 0.65 ms:
-# benchmarks/records/friction_sideways_flow.json and friction_no_sliding_N20.json). Between
+# pressure (a sweep of 3 ms at N = 10 and 27 ms at N = 20, against that flow's 0.08 and 0.65 ms:
+# benchmarks/records/friction_sideways_flow.json and friction_no_sliding_N20_long.json). Between
 # mu = 1 and 1000 it is unmeasured: below NO_SLIDING_MU the sliding law holds.
 NO_SLIDING_MU = 100.0
 NO_SLIDING_FLOW_FACTOR = 50.0

@@ -59,10 +59,10 @@ REFLECTIONS_PER_CONTACT = 0.45
 REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
 # With friction at p2 = 0 above tan 30 degrees the load row 0 carries sideways decays along it,
 # and the flow reflects off its small forces: SIDEWAYS_REFLECTIONS x e^(N/2) per contact per unit
-# time (15, 45, 120, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
+# time (14, 39, 108, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
 # benchmarks/records/sideways_reflections.json).
 SIDEWAYS_REFLECTIONS = 2.07
-# Without sliding (mu >= cost.NO_SLIDING_MU) no contact sits at its cone's edge: 1.4-1.7 at mu = 1000
+# Without sliding (mu >= cost.NO_SLIDING_MU) no contact sits at its cone's edge: 1.4-1.6 at mu = 1000
 # from N = 4 to 14, flat (benchmarks/records/sideways_reflections.json, like the line above).
 NO_SLIDING_REFLECTIONS = 1.6
 SCAN_COST = 0.3
