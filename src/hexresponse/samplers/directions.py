@@ -23,8 +23,8 @@ V modes only speed it up. How often a sweep moves along each kind is the set's `
 (`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
 mixing, `billiard`, its rows lengthened by kind, `FLOW_FRAME_SCALES`; with friction
 `FRICTION_RATES` at p2 = 0, with the flow from mu = tan 30 degrees (`frictional_flow`), and under
-pressure the frictionless rates and flow). Built
-once per packing (about 7 s at N = 40, 46 s at N = 80) and stored by `setups`.
+pressure the frictionless rates and flow). Built once per packing (about 7 s at N = 40, 46 s at
+N = 80) and stored by `setups`.
 """
 from __future__ import annotations
 
