@@ -14,7 +14,9 @@
 # to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so a 128-sweep pilot
 # does, and a chain needs about 400 sweeps of 0.3 CPU s, so that case gets 2.5 times the cap
 # (about 820 sweeps); at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
-# At mu = 1000 nothing slides, and the flow is cheap at every N.
+# At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
+# sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
+# about three times the cap.
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
@@ -23,7 +25,7 @@ extra_cases:
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, max_work: 2.4e+10}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 3.0e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 1.6e+10}
