@@ -12,8 +12,10 @@
 # chain). Above tan 30 degrees (mu = 1 and 1000) the top row carries load sideways, and the
 # billiard flow mixes it (docs/statistics.md). At mu = 1 its contacts slide, and the flow runs up
 # to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so a 128-sweep pilot
-# does, and a chain needs about 400 sweeps of 0.3 CPU s, so that case gets 2.5 times the cap
-# (about 820 sweeps); at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
+# does. Its 4 x 2048 sweeps of 0.25 CPU s gave the worst grain an ESS of 1475 and a G error of
+# 0.0007, so it runs the 1024-sweep floor, and may plan up to 4096 (max_work is what 4096 take,
+# and max_sweeps keeps the grid's budget line, which reads max_sweeps, near that); at N = 20 no
+# move mixes it, and it stops at the cap, marked NOT CONVERGED.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
 # sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
 # about three times the cap.
@@ -24,7 +26,7 @@ extra_cases:
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.1}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, max_work: 2.4e+10}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, sweeps: 1024, max_sweeps: 4096, max_work: 1.2e+11}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 3.0e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
