@@ -35,12 +35,13 @@ import sys
 import time
 
 import numpy as np
+import scipy.sparse as sp
 from _record import write_record
 
 from hexresponse.case import Case
 from hexresponse.samplers import dispersed_start, prepare
 from hexresponse.samplers.base import seed_kernel_rng
-from hexresponse.samplers.directions import NO_FLOW, _normal_tangential_basis
+from hexresponse.samplers.directions import NO_FLOW, _normal_tangential_basis, _project_on_null_space
 from hexresponse.samplers.hitandrun import HitAndRunEngine
 from hexresponse.statistics import converged, summarise
 
@@ -69,10 +70,9 @@ def _typical(case: Case, setup, to_nt: np.ndarray) -> np.ndarray:
 
 
 def _weighted_projection(A: np.ndarray, weight: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """The self-stress v (A v = 0) nearest to `vector` in the metric sum (v_i / weight_i)^2."""
-    scaled = A * weight   # in u = v / weight the metric is Euclidean: project weight * vector there
-    y = np.linalg.lstsq(scaled.T, weight * vector, rcond=None)[0]
-    return weight * (weight * vector - scaled.T @ y)
+    """The self-stress v (A v = 0) nearest to `vector` in the metric sum (v_i / weight_i)^2: in
+    u = v / weight the metric is Euclidean, so the pipeline's projection of weight * vector there."""
+    return weight * _project_on_null_space(sp.csr_matrix(A * weight), weight * vector)
 
 
 def _tail_moves(case: Case, pos: np.ndarray, A_nt: np.ndarray, typical: np.ndarray, cuts) -> list:

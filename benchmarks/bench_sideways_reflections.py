@@ -6,10 +6,10 @@ Run by hand:  .venv/bin/python benchmarks/bench_sideways_reflections.py [--N 4 6
 The load that row 0 carries sideways decays along the row, and the billiard flow reflects off
 those small forces. For each N (p1 = 2, F = 1, the rigid wall) one chain of the default set
 (the exchanges and the flow) runs `sweeps` sweeps after as many of burn-in from a dispersed
-start, or more where the pipeline flows and `cost.estimate` puts them under `min_seconds` (so that a chain's fixed
-cost, its first call and, at mu = 1000, its pull-backs onto A f = b, stays small), and the
-record gives the reflections per sweep, per contact (reduced variable) per unit
-flow time beside `billiard.reflection_rate`, per mu,, and the CPU seconds per sweep beside
+start, or more where the pipeline flows and `cost.estimate` puts them under `min_seconds` (so
+that a chain's fixed cost, its first call and, at mu = 1000, its pull-backs onto A f = b, stays
+small), and the record gives, per mu, the reflections per sweep, per contact (reduced variable)
+per unit flow time beside `billiard.reflection_rate`, and the CPU seconds per sweep beside
 `cost.estimate`'s budget: what `cost.SIDEWAYS_FLOW_LAYERS` and the two coefficients rest on.
 The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run it.
 """

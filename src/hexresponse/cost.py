@@ -90,13 +90,19 @@ NO_SLIDING_MU = 100.0
 NO_SLIDING_FLOW_FACTOR = 50.0
 
 
+def slides(mu: float) -> bool:
+    """Whether the contacts of the sideways tail reach their cone's edge (mu < NO_SLIDING_MU), where
+    the flow's reflections grow as e^(N/2); above, they stay flat in N."""
+    return mu < NO_SLIDING_MU
+
+
 def frictional_flows(p2: float, mu: float, N: int) -> bool:
     """Whether frictional hit-and-run flows: under pressure; and at p2 = 0 where the light cone
     breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at
-    every N without sliding (mu >= NO_SLIDING_MU) and up to SIDEWAYS_FLOW_LAYERS with it, past
+    every N without sliding (`slides`) and up to SIDEWAYS_FLOW_LAYERS with it, past
     which the reflections off the sliding contacts cost more than a machine has
     (`samplers.directions.frictional_flow` takes its flow from this; docs/performance.md, friction)."""
-    return p2 > 0 or (not light_cone_holds(mu) and (mu >= NO_SLIDING_MU or N <= SIDEWAYS_FLOW_LAYERS))
+    return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= SIDEWAYS_FLOW_LAYERS))
 
 
 def flows(case: Case, sampler: str) -> bool:
@@ -182,17 +188,15 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
     if flows(case, sampler):
-        if gram_mb(case) <= GRAM_LIMIT_MB:
-            flow = GRAM_FLOW_SWEEP_SECONDS if case.p2 > 0 else GRAM_FLOW_SWEEP_SECONDS_P2_ZERO
+        if case.mu and case.p2 == 0:   # above tan 30 degrees (`frictional_flows`)
+            flow_seconds = (SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
+                            if slides(case.mu) else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))
         else:
-            flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
-        factor = FRICTION_FLOW_FACTOR if case.mu else 1.0
-        if case.mu and case.p2 == 0 and case.mu < NO_SLIDING_MU:   # sliding (`frictional_flows`)
-            flow_seconds = SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
-        elif case.mu and case.p2 == 0:
-            flow_seconds = NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N)
-        else:
-            flow_seconds = factor * _power_law(flow, N)
+            if gram_mb(case) <= GRAM_LIMIT_MB:
+                flow = GRAM_FLOW_SWEEP_SECONDS if case.p2 > 0 else GRAM_FLOW_SWEEP_SECONDS_P2_ZERO
+            else:
+                flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
+            flow_seconds = (FRICTION_FLOW_FACTOR if case.mu else 1.0) * _power_law(flow, N)
         sweep_seconds += flow_seconds * (P / (2 * N + 1)) ** 2
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
                         friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,

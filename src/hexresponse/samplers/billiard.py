@@ -47,7 +47,7 @@ import numba
 import numpy as np
 import scipy.sparse as sp
 
-from ..cost import NO_SLIDING_MU
+from ..cost import slides
 
 # Reflections per contact per unit flow time under pressure with the default frame, the same at
 # every N (its forces are ~p). At p2 = 0 the forces of the load's cone are ~F/N, so the same flow
@@ -62,7 +62,7 @@ REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
 # time (14, 39, 108, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
 # benchmarks/records/sideways_reflections.json).
 SIDEWAYS_REFLECTIONS = 2.07
-# Without sliding (mu >= cost.NO_SLIDING_MU) no contact sits at its cone's edge: 1.4-1.6 at mu = 1000
+# Without sliding (`cost.slides`) no contact sits at its cone's edge: 1.4-1.6 at mu = 1000
 # from N = 4 to 14, flat (benchmarks/records/sideways_reflections.json, like the line above).
 NO_SLIDING_REFLECTIONS = 1.6
 SCAN_COST = 0.3
@@ -133,7 +133,7 @@ def reflection_rate(p2: float, N: int, mu: float = 0.0) -> float:
         return REFLECTIONS_PER_CONTACT
     if not mu:
         return REFLECTIONS_PER_CONTACT_PER_LAYER * N
-    return NO_SLIDING_REFLECTIONS if mu >= NO_SLIDING_MU else SIDEWAYS_REFLECTIONS * math.exp(N / 2)
+    return SIDEWAYS_REFLECTIONS * math.exp(N / 2) if slides(mu) else NO_SLIDING_REFLECTIONS
 
 
 def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT, gram: Gram | None = None) -> int:
