@@ -13,9 +13,8 @@
 # billiard flow mixes it (docs/statistics.md). At mu = 1 its contacts slide, and the flow runs up
 # to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so a 128-sweep pilot
 # does. Its 4 x 2048 sweeps of 0.25 CPU s gave the worst grain an ESS of 1475 and a G error of
-# 0.0007, so it runs the 1024-sweep floor, and may plan up to 4096 (max_work is what 4096 take,
-# and max_sweeps keeps the grid's budget line, which reads max_sweeps, near that); at N = 20 no
-# move mixes it, and it stops at the cap, marked NOT CONVERGED.
+# 0.0007, so it runs the 1024-sweep floor, and may plan up to 4096 (max_work is what 4096 take);
+# at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
 # sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
 # about three times the cap.

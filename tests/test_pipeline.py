@@ -230,8 +230,12 @@ def test_a_configured_limit_refuses_a_case_that_fits_the_machine():
     last = len(PAPER["cases"]) + 1
     with pytest.raises(ConfigError, match=rf"case #{last} .*N=80.*above the limit of 1,500 MB \(limits.memory_mb\)"):
         runs_from_config(config, feasibility=False)
-    config["limits"] = {"cpu_hours": 20.0}
-    with pytest.raises(ConfigError, match=rf"case #{last} .*N=80.*CPU hours, above limits.cpu_hours = 20"):
+    config["limits"] = {}
+    hours = [run.cost().cpu_hours for run in runs_from_config(config, feasibility=False)]
+    limit = round((max(hours[:-1]) + hours[-1]) / 2, 2)      # above every paper case, below N = 80's
+    assert max(hours[:-1]) < limit < hours[-1]
+    config["limits"] = {"cpu_hours": limit}
+    with pytest.raises(ConfigError, match=rf"case #{last} .*N=80.*CPU hours, above limits.cpu_hours = {limit:g}"):
         runs_from_config(config, feasibility=False)
 
 
@@ -246,6 +250,23 @@ def test_cost_estimates_grow_with_the_packing_and_build_nothing():
     huge = Case.build(2000, 1.0, 1.0, 10.0)
     estimate(huge, "hitandrun", 4, 1024, 10000)
     assert "packing" not in huge.__dict__ and "system" not in huge.__dict__
+
+
+def test_a_chains_budget_stops_at_its_work_cap():
+    """A chain's CPU budget (its SLURM runtime, the grid's budget line) is the lesser of its
+    longest chain in sweeps and its pilot and floor plus max_work at WORK_SECONDS a unit."""
+    import dataclasses
+
+    from hexresponse.cost import WORK_SECONDS
+    config = copy.deepcopy(PAPER)
+    config["cases"] = [{"N": 40, "p1": 1, "p2": 1, "F": 10}]
+    run = runs_from_config(config, feasibility=False)[0]
+    cost = run.cost()
+    capped = cost.sweep_seconds * (run.burn_in + run.sweeps) + run.max_work * WORK_SECONDS[run.sampler]
+    assert run.max_work and cost.chain_seconds == pytest.approx(capped)
+    assert capped < 0.1 * cost.sweep_seconds * run.longest_chain       # max_sweeps alone: 200 000 sweeps
+    untargeted = dataclasses.replace(run, target_abs_err=None, target_ess=None)
+    assert untargeted.cost().chain_seconds == pytest.approx(cost.sweep_seconds * (run.burn_in + run.sweeps))
 
 
 def test_the_extended_grid_is_valid_and_adds_n60_and_n80():

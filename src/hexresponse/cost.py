@@ -88,6 +88,11 @@ SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
 # mu = 1 and 1000 it is unmeasured: below NO_SLIDING_MU the sliding law holds.
 NO_SLIDING_MU = 100.0
 NO_SLIDING_FLOW_FACTOR = 50.0
+# CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
+# counts), which turns a max_work cap into CPU time; rounded up from the chains of a whole grid
+# (benchmarks/bench_work_seconds.py, record work_seconds). A Metropolis update does more than a
+# hit-and-run one.
+WORK_SECONDS = {"metropolis": 1.0e-7, "hitandrun": 2.0e-8}
 
 
 def slides(mu: float) -> bool:
@@ -143,7 +148,7 @@ class CostEstimate:
     merge_mb: float
     setup_seconds: float
     sweep_seconds: float
-    chain_seconds: float      # the longest chain the plan allows (max_sweeps, or sweeps)
+    chain_seconds: float      # the longest chain the plan allows (max_sweeps and max_work, or sweeps)
     chains: int
 
     @property
@@ -160,9 +165,12 @@ class CostEstimate:
                 f"per sweep, up to {self.cpu_hours:,.1f} CPU hours")
 
 
-def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain: int) -> CostEstimate:
+def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain: int,
+             max_work: float | None = None, uncapped_sweeps: int = 0) -> CostEstimate:
     """The estimate for `case` sampled by `sampler` with `chains` chains of at most
-    `longest_chain` sweeps, storing `batches` batch means each."""
+    `longest_chain` sweeps, storing `batches` batch means each; with `max_work`, the sweeps past
+    `uncapped_sweeps` (the pilot and the floor, which run whatever the cap) do at most that much
+    of the engine's work, WORK_SECONDS[sampler] CPU seconds a unit."""
     N, P = case.N, case.P
     n = n_grains(N, P)
     mb = 1.0 / 2 ** 20
@@ -198,9 +206,12 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
                 flow = FLOW_SWEEP_SECONDS if case.p2 > 0 else FLOW_SWEEP_SECONDS_P2_ZERO
             flow_seconds = (FRICTION_FLOW_FACTOR if case.mu else 1.0) * _power_law(flow, N)
         sweep_seconds += flow_seconds * (P / (2 * N + 1)) ** 2
+    chain_seconds = sweep_seconds * longest_chain
+    if max_work:
+        chain_seconds = min(chain_seconds, sweep_seconds * uncapped_sweeps + max_work * WORK_SECONDS[sampler])
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
                         friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
-                        sweep_seconds * longest_chain, chains)
+                        chain_seconds, chains)
 
 
 # A packing's pilots run in its setup's job when together they take less than this (estimated;

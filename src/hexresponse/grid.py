@@ -152,7 +152,8 @@ class Run:
         return self.burn_in + (int(self.max_sweeps) if self.targeted and self.max_sweeps else self.sweeps)
 
     def cost(self) -> CostEstimate:
-        return estimate(self.case, self.sampler, self.chains, self.batches, self.longest_chain)
+        return estimate(self.case, self.sampler, self.chains, self.batches, self.longest_chain,
+                        self.max_work if self.targeted else None, self.burn_in + self.sweeps)
 
     def chain_spec(self) -> ChainSpec:
         return ChainSpec(self.case, self.sampler, self.burn_in, self.batches, self.seed)

@@ -132,10 +132,15 @@ def prepare_resources():
                 runtime=lambda w: _minutes(_setup_job_seconds(w.packing)))
 
 
-def chain_resources(sweeps):
-    """A chain of `sweeps(run)` sweeps (its setup is loaded, not rebuilt)."""
+def chain_resources(seconds):
+    """A chain of `seconds(packing)` CPU seconds (its setup is loaded, not rebuilt)."""
     return dict(mem_mb=lambda w: int(COSTS[w.packing].chain_mb) + 1,
-                runtime=lambda w: _minutes(_chain_seconds(w.packing, sweeps(CHAIN_RUNS[w.packing]))))
+                runtime=lambda w: _minutes(seconds(w.packing)))
+
+
+def longest_chain_seconds(packing):
+    """A production chain and its extension at the longest their caps allow (max_sweeps and max_work)."""
+    return COSTS[packing].chain_seconds
 
 
 # Longest first: on a few cores the grid ends when its largest packing does, and that packing's
@@ -143,17 +148,17 @@ def chain_resources(sweeps):
 # from its start to the end of its packing's first round (its own, then the pilot's and the
 # chain's that wait for it), and the scheduler starts the largest packings' jobs before the
 # small ones fill the cores.
-def _pilot_seconds(packing):
+def pilot_seconds(packing):
     return _chain_seconds(packing, CHAIN_RUNS[packing].burn_in) if packing in PILOTS_APART else 0.0
 
 
 def setup_priority():
-    return lambda w: (_setup_job_seconds(w.packing) + _pilot_seconds(w.packing)
+    return lambda w: (_setup_job_seconds(w.packing) + pilot_seconds(w.packing)
                       + _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps))
 
 
 def pilot_priority():
-    return lambda w: _pilot_seconds(w.packing) + _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps)
+    return lambda w: pilot_seconds(w.packing) + _chain_seconds(w.packing, CHAIN_RUNS[w.packing].sweeps)
 
 
 def chain_priority():

@@ -55,7 +55,7 @@ rule pilot_chain:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/pilot{chain}")
     resources:
-        **chain_resources(lambda run: run.burn_in),
+        **chain_resources(pilot_seconds),
     priority: pilot_priority()
     script:
         "../scripts/pilot_chain.py"
@@ -74,7 +74,7 @@ rule sample_chain:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/chain{chain}")
     resources:
-        **chain_resources(lambda run: run.longest_chain),
+        **chain_resources(longest_chain_seconds),
     priority: chain_priority()
     script:
         "../scripts/sample_chain.py"
@@ -112,7 +112,7 @@ rule extend_chain:
     benchmark:
         LAYOUT.benchmark("sample", "{packing}/extension{chain}")
     resources:
-        **chain_resources(lambda run: run.longest_chain),
+        **chain_resources(longest_chain_seconds),
     priority: chain_priority()
     script:
         "../scripts/extend_chain.py"
