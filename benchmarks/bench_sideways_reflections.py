@@ -1,7 +1,7 @@
 """The frictional flow at p2 = 0 above tan 30 degrees: its reflections and its cost against N.
 
 Run by hand:  .venv/bin/python benchmarks/bench_sideways_reflections.py [--N 4 6 8 10 12 14]
-                  [--mu 1 1000] [--sweeps 4] [--min-seconds 2]
+                  [--mu 1 1000] [--sweeps 4] [--min-seconds 2] [--add]
 
 The load that row 0 carries sideways decays along the row, and the billiard flow reflects off
 those small forces. For each N (p1 = 2, F = 1, the rigid wall) one chain of the default set
@@ -11,7 +11,8 @@ that a chain's fixed cost, its first call and, at mu = 1000, its pull-backs onto
 small), and the record gives, per mu, the reflections per sweep, per contact (reduced variable)
 per unit flow time beside `billiard.reflection_rate`, and the CPU seconds per sweep beside
 `cost.estimate`'s budget: what `cost.SIDEWAYS_FLOW_LAYERS` and the two coefficients rest on.
-The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run it.
+The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run it. With --add
+the record keeps its rows of other (mu, N).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ import math
 import sys
 import time
 
-from _record import write_record
+from _record import with_recorded_rows, write_record
 
 from hexresponse.case import Case
 from hexresponse.cost import estimate, flows
@@ -35,6 +36,7 @@ def main() -> int:
     parser.add_argument("--sweeps", type=int, default=4, help="the fewest sweeps a chain runs")
     parser.add_argument("--min-seconds", type=float, default=2.0,
                         help="the CPU seconds a chain runs at least, estimated")
+    parser.add_argument("--add", action="store_true", help="keep the record's rows of other (mu, N)")
     args = parser.parse_args()
     flowing = {"flow": directions.WALL_FLOW}   # past SIDEWAYS_FLOW_LAYERS too
     warm = Case.build(2, 2.0, 0.0, 1.0, mu=args.mu[0])   # numba's compilation out of the first row
@@ -59,6 +61,8 @@ def main() -> int:
                round(seconds, 4), float(f"{budget:.3g}")]
         print(row, flush=True)
         table.append(row)
+    if args.add:
+        table = sorted(with_recorded_rows("sideways_reflections", table, 2), key=lambda row: (row[0], row[1]))
     write_record("sideways_reflections", ["mu", "N", "forces", "sweeps", "reflections per sweep",
                                           "per force per unit time", "reflection_rate", "CPU s per sweep",
                                           "cost.estimate s per sweep"],
