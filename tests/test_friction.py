@@ -197,6 +197,8 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
         assert (setup.directions.flow[0] > 0) == flows and (reflections > 0) == flows, case.describe()
     # past SIDEWAYS_FLOW_LAYERS the flow's reflections (~e^(N/2)) cost more than a machine has
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
+    # without sliding (from mu = 3) they stay flat in N, and it runs at every N
+    assert frictional_flows(0.0, 3.0, 80) and frictional_flows(0.0, 1000.0, 80)
     assert frictional_flows(1.0, 1.0, 80)
 
 

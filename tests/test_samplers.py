@@ -554,7 +554,8 @@ def test_hitandrun_mixes_the_apex_at_p2_zero(wall):
 
 
 @pytest.mark.parametrize("N,p2,wall,mu", [(10, 0.0, "piston", 0.0), (16, 0.0, "rigid", 0.0), (10, 1.0, "rigid", 0.0),
-                                         (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0), (8, 0.0, "rigid", 1000.0)])
+                                         (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0), (8, 0.0, "rigid", 3.0),
+                                         (8, 0.0, "rigid", 1000.0)])
 def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall, mu):
     """`max_work` caps chains by the engine's work estimate, so the flow's expected reflections
     (`billiard.reflection_rate`: constant under pressure, ~N at p2 = 0, ~e^(N/2) there with

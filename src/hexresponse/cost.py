@@ -81,12 +81,13 @@ FRICTION_FLOW_FACTOR = 4.0
 SIDEWAYS_FLOW_LAYERS = 12
 SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
 # Without sliding (mu >= NO_SLIDING_MU) no contact of the tail reaches its cone's edge, and the flow
-# reflects ~1.5 times per force per unit time at every N (mu = 1000, N = 4 to 14), so it runs at
-# every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's under
-# pressure (a sweep of 3 ms at N = 10 and 27 ms at N = 20, against that flow's 0.08 and 0.65 ms:
-# benchmarks/records/friction_sideways_flow.json and friction_no_sliding_N20_long.json). Between
-# mu = 1 and 1000 it is unmeasured: below NO_SLIDING_MU the sliding law holds.
-NO_SLIDING_MU = 100.0
+# reflects ~1.5-2.5 times per force per unit time at every N (mu = 3 to 1000, N = 4 to 14), so it
+# runs at every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's
+# under pressure (a sweep of 3 ms at N = 10 and 27 ms at N = 20 at mu = 1000, against that flow's
+# 0.08 and 0.65 ms: benchmarks/records/friction_sideways_flow.json and
+# friction_no_sliding_N20_long.json). Between mu = 1.5 and 2 the rate still grows with N, more
+# slowly than e^(N/2), and the sliding law holds there as a budget (record sideways_reflections).
+NO_SLIDING_MU = 3.0
 NO_SLIDING_FLOW_FACTOR = 50.0
 # CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
 # counts), which turns a max_work cap into CPU time; rounded up from the chains of a whole grid

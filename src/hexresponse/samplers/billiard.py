@@ -62,9 +62,10 @@ REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
 # time (14, 39, 108, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
 # benchmarks/records/sideways_reflections.json).
 SIDEWAYS_REFLECTIONS = 2.07
-# Without sliding (`cost.slides`) no contact sits at its cone's edge: 1.4-1.6 at mu = 1000
-# from N = 4 to 14, flat (benchmarks/records/sideways_reflections.json, like the line above).
-NO_SLIDING_REFLECTIONS = 1.6
+# Without sliding (`cost.slides`) no contact sits at its cone's edge: flat in N from N = 4 to 14,
+# 2.4-2.5 at mu = 3 and 1.4-1.6 at mu = 1000 (benchmarks/records/sideways_reflections.json, like
+# the line above); the estimate lies between them.
+NO_SLIDING_REFLECTIONS = 2.0
 SCAN_COST = 0.3
 # With the frame's Gram matrix (`gram`) a reflection instead updates each force of G's column at
 # the contact, once: GRAM_ENTRY_COST per non-zero puts the two kernels' work per reflection in the
