@@ -90,10 +90,10 @@ SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
 NO_SLIDING_MU = 3.0
 NO_SLIDING_FLOW_FACTOR = 50.0
 # CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
-# counts), which turns a max_work cap into CPU time; rounded up from the chains of a whole grid
-# (benchmarks/bench_work_seconds.py, record work_seconds). A Metropolis update does more than a
-# hit-and-run one.
-WORK_SECONDS = {"metropolis": 1.0e-7, "hitandrun": 2.0e-8}
+# counts), which turns a max_work cap into CPU time: 15-122 ns for Metropolis (a sweep's fixed
+# cost weighs most at N = 10) and 5.3-20 ns for hit-and-run over the 59 packings of the friction
+# grid (benchmarks/bench_work_seconds.py, record work_seconds), rounded up.
+WORK_SECONDS = {"metropolis": 2.0e-7, "hitandrun": 3.0e-8}
 
 
 def slides(mu: float) -> bool:
