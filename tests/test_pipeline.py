@@ -252,10 +252,12 @@ def test_cost_estimates_grow_with_the_packing_and_build_nothing():
     assert "packing" not in huge.__dict__ and "system" not in huge.__dict__
 
 
-def test_a_chains_budget_stops_at_its_work_cap():
+def test_a_chains_budget_stops_at_its_work_cap_and_bounds_what_chains_took():
     """A chain's CPU budget (its SLURM runtime, the grid's budget line) is the lesser of its
-    longest chain in sweeps and its pilot and floor plus max_work at WORK_SECONDS a unit."""
+    longest chain in sweeps and its pilot and floor plus max_work at WORK_SECONDS a unit; that
+    figure bounds what the chains of a whole grid took per unit (record work_seconds)."""
     import dataclasses
+    import json
 
     from hexresponse.cost import WORK_SECONDS
     config = copy.deepcopy(PAPER)
@@ -267,6 +269,11 @@ def test_a_chains_budget_stops_at_its_work_cap():
     assert capped < cost.sweep_seconds * run.longest_chain / 5       # max_sweeps alone: 200 000 sweeps
     untargeted = dataclasses.replace(run, target_abs_err=None, target_ess=None)
     assert untargeted.cost().chain_seconds == pytest.approx(cost.sweep_seconds * (run.burn_in + run.sweeps))
+    record = json.loads((ROOT / "benchmarks" / "records" / "work_seconds.json").read_text())
+    column = record["columns"].index("ns per unit of work")
+    assert {row[1] for row in record["rows"]} == set(WORK_SECONDS)
+    for row in record["rows"]:
+        assert row[column] <= 1e9 * WORK_SECONDS[row[1]], row
 
 
 def test_the_extended_grid_is_valid_and_adds_n60_and_n80():
