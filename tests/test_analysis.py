@@ -253,6 +253,27 @@ def test_the_width_exponent_and_picture_of_a_single_peak_are_recovered(beta, pic
     assert collapse["N"] == [20, 40] and (collapse["p_value"] > 1e-3) == (beta == 1.0)
 
 
+def test_a_row_too_noisy_for_a_width_is_left_out_and_not_counted_as_agreeing():
+    """Sampled G may dip below zero; where a row's second moment is then not positive it has no
+    width. The collapse must skip that depth, not take an error of 1e13 as agreement."""
+    from hexresponse.analysis import friction_width
+    cases = [_widening(N, lambda i: 0.2 * i) for N in (10, 20)]
+    noisy = cases[1]
+    pk = Case.from_attrs(noisy.attrs).packing
+    i = 10                                           # z = 1/2, a depth of both N
+    columns = pk.column_of[pk.layer_of == i]
+    X = pk.X[pk.layer_of == i] - pk.X0
+    G = np.where(np.abs(X) < 0.6, 1.0, 0.0) - 0.2 * (np.abs(X) == np.abs(X).max())
+    noisy.G.values[i, columns] = G                   # sums to 0.6 > 0, second moment < 0
+    result = friction_width(cases)
+    widened = {c["N"]: c for c in result["cases"]}
+    assert i not in widened[20]["layers"] and i - 1 in widened[20]["layers"]
+    assert np.isfinite(widened[20]["width_err"]).all() and max(widened[20]["width_err"]) < 1
+    (collapse,) = result["collapse"]
+    assert 0.5 not in [d["z"] for d in collapse["depths"]] and collapse["dof"] == len(collapse["depths"])
+    assert collapse["p_value"] > 1e-3                # sigma ~ i collapses at every other depth
+
+
 def test_two_propagating_peaks_are_told_from_an_elastic_one():
     """G on the two lattice directions only: sigma = i/2 as for an elastic beta = 1, but both
     contrasts say two peaks remain."""

@@ -134,3 +134,10 @@ def test_the_friction_rows_report_beta_and_the_collapse_or_say_they_did_not_run(
         {**result, "cases": [{**frictionless, "beta": 0.3}, case]}, "p2 = 0").note
     assert "leaves β where it is" in friction_widening(
         {**result, "cases": [{**frictionless, "beta": 0.55}, case]}, "p2 = 0").note
+    # a case without a width fit says so, and an unconverged one says it loudly, in both rows
+    unfitted = {**case, "mu": 1000.0, "beta": float("nan"), "beta_err": float("nan"), "converged": 0}
+    row = friction_widening({**result, "cases": [case, unfitted]}, "p2 = 0")
+    assert "μ=1000: no β (fewer than 3 fit layers with a width) (NOT CONVERGED)" in row.value
+    assert "nan" not in row.value and row.verdict == "measured (unconverged inputs)"
+    unconverged = {**result, "cases": [{**c, "converged": 0} for c in result["cases"]]}
+    assert "(p = 1e-05) (NOT CONVERGED inputs)" in friction_collapse(unconverged, "p2 = 0").value

@@ -835,7 +835,9 @@ def response_width(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     force against depth): a diffusive response widens as sqrt(i), an elastic one as i, and two
     peaks that propagate along the lattice directions also as i (sigma ~ i/2), so the exponent
     alone does not tell those two apart; the contrast of the lattice-direction grains does
-    (`friction_width`). The error propagates every grain's error as if independent.
+    (`friction_width`). The error propagates every grain's error as if independent. A row whose
+    sampled G is so noisy that its second moment is not positive (G may dip below zero) has no
+    width, and is left out.
     """
     pk = Case.from_attrs(ds.attrs).packing
     layers, sigma, sigma_err = [], [], []
@@ -845,11 +847,13 @@ def response_width(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if not total > 0:
             continue
         m2 = float(np.sum(G * X ** 2) / total)
+        if not m2 > 0:
+            continue
         grad = (X ** 2 - m2) / total
-        s = np.sqrt(max(m2, 0.0))
+        s = np.sqrt(m2)
         layers.append(i)
         sigma.append(s)
-        sigma_err.append(float(np.sqrt(np.sum((grad * err) ** 2)) / (2 * max(s, 1e-12))))
+        sigma_err.append(float(np.sqrt(np.sum((grad * err) ** 2)) / (2 * s)))
     return np.array(layers, int), np.array(sigma), np.array(sigma_err)
 
 
@@ -912,7 +916,8 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
             if len(Ns) < 2:
                 continue
             depths = [round(k / Ns[0], 9) for k in range(1, Ns[0] + 1)]
-            depths = [z for z in depths if all(layer_at(z, N) is not None for N in Ns)
+            # the depths that are a layer of every N, where every case has a width
+            depths = [z for z in depths if all(layer_at(z, c["N"]) in c["layers"] for c in mine)
                       and WIDTH_FROM_LAYER <= z * Ns[0] <= FIT_DEPTH * Ns[0]]
             chi2, dof, rows = 0.0, 0, []
             for z in depths:

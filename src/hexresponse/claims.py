@@ -435,11 +435,20 @@ def friction_widening(friction_width: dict, regime: str) -> Finding:
         return Finding(claim, measure, "", "needs figures.fig10 (config/friction.yaml)", "not run")
     N_max = max(c["N"] for c in mine)
     top = sorted((c for c in mine if c["N"] == N_max), key=lambda c: c["mu"])
-    value = "; ".join(f"μ={c['mu']:g}: β = {_pm(c['beta'], c['beta_err'], 3)} (i {c['fit_layers'][0]}-"
-                      f"{c['fit_layers'][-1]}), {c['picture']}" for c in top if c["fit_layers"])
+    value = "; ".join(_widening_entry(c) for c in top)
     converged = all(c["converged"] for c in top)
     return Finding(claim, measure, value, f"N = {N_max}", "measured" + ("" if converged else " (unconverged inputs)"),
                    _against_elastic(top))
+
+
+def _widening_entry(case: dict) -> str:
+    """One mu's beta, its fit layers and picture, or that no width was fitted; loud if unconverged."""
+    if np.isfinite(case["beta"]):
+        fit = (f"β = {_pm(case['beta'], case['beta_err'], 3)} (i {case['fit_layers'][0]}-{case['fit_layers'][-1]}), "
+               f"{case['picture']}")
+    else:
+        fit = "no β (fewer than 3 fit layers with a width)"
+    return f"μ={case['mu']:g}: {fit}" + ("" if case["converged"] else " (NOT CONVERGED)")
 
 
 def _against_elastic(cases: list[dict]) -> str:
@@ -471,8 +480,10 @@ def friction_collapse(friction_width: dict, regime: str) -> Finding:
     if not mine:
         return Finding(claim, measure, "", "needs two or more N in figures.fig10", "not run")
     ok = all(c["p_value"] >= P_VALUE_MIN for c in mine)
-    value = "; ".join(f"μ={c['mu']:g}: χ²/dof = {c['chi2']:.1f}/{c['dof']} (p = {c['p_value']:.2g})" for c in mine)
     cases = [c for c in friction_width["cases"] if c["regime"] == regime]
+    unconverged = {c["mu"] for c in cases if not c["converged"]}
+    value = "; ".join(f"μ={c['mu']:g}: χ²/dof = {c['chi2']:.1f}/{c['dof']} (p = {c['p_value']:.2g})"
+                      + (" (NOT CONVERGED inputs)" if c["mu"] in unconverged else "") for c in mine)
     converged = all(c["converged"] for c in cases)
     verdict = "holds" if ok else "contradicted at these sizes"
     return Finding(claim, measure, value, f"N = {sorted({c['N'] for c in cases})}",
