@@ -253,9 +253,10 @@ def test_the_width_exponent_and_picture_of_a_single_peak_are_recovered(beta, pic
     assert collapse["N"] == [20, 40] and (collapse["p_value"] > 1e-3) == (beta == 1.0)
 
 
-def test_a_row_too_noisy_for_a_width_is_left_out_and_not_counted_as_agreeing():
-    """Sampled G may dip below zero; where a row's second moment is then not positive it has no
-    width. The collapse must skip that depth, not take an error of 1e13 as agreement."""
+def test_a_row_without_a_positive_second_moment_is_left_out_and_not_counted_as_agreeing():
+    """G may take negative values (noise; load taken off the grains by the walls); where a row's
+    second moment is then not positive it has no width. The collapse must skip that depth, not
+    take an error of 1e13 as agreement."""
     from hexresponse.analysis import friction_width
     cases = [_widening(N, lambda i: 0.2 * i) for N in (10, 20)]
     noisy = cases[1]

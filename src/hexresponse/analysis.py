@@ -836,8 +836,9 @@ def response_width(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     peaks that propagate along the lattice directions also as i (sigma ~ i/2), so the exponent
     alone does not tell those two apart; the contrast of the lattice-direction grains does
     (`friction_width`). The error propagates every grain's error as if independent. A row whose
-    sampled G is so noisy that its second moment is not positive (G may dip below zero) has no
-    width, and is left out.
+    second moment is not positive has no width, and is left out: G takes negative values there,
+    from the noise of unconverged chains or, at p2 = 0 without sliding (mu = 1000), from the load
+    that the overload takes off the grains beside the walls (-0.65 on row 0 at N = 10).
     """
     pk = Case.from_attrs(ds.attrs).packing
     layers, sigma, sigma_err = [], [], []
