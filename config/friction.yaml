@@ -17,7 +17,9 @@
 # at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
 # sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
-# about three times the cap.
+# about three times the cap. At N = 20 the quick cap stops it at a worst G error of about 0.06:
+# 0.01 needs about 140 000 sweeps a chain, some 4 CPU hours, more than this grid's two, so it
+# stays marked NOT CONVERGED.
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
