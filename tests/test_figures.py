@@ -59,3 +59,19 @@ def test_fig10_draws_every_mu_and_n_and_marks_the_unconverged(tmp_path):
     figures.fig10_friction_width(datasets, result, tmp_path / "fig10")
     assert (tmp_path / "fig10.pdf").stat().st_size > 0 and (tmp_path / "fig10.png").stat().st_size > 0
     assert [c["converged"] for c in result["cases"] if c["N"] == 16] == [1, 0]
+
+
+def test_fig10_says_no_beta_where_no_width_was_fitted(tmp_path, monkeypatch):
+    """A case whose rows have no positive second moment has no β; its legend says so, never nan."""
+    from hexresponse.analysis import friction_width
+    from test_analysis import _widening
+    datasets = [_widening(N, lambda i: 0.2 * i, mu=mu) for N in (8, 16) for mu in (0.0, 1000.0)]
+    G = datasets[-1].G.values
+    G[1:] = np.where(np.arange(G.shape[1]) == 0, -1.0, 2.0 / (G.shape[1] - 1))  # the far column below zero
+    result = friction_width(datasets)
+    assert not np.isfinite(result["cases"][-1]["beta"])
+    legends = []
+    monkeypatch.setattr(figures, "save", lambda fig, stem: legends.extend(
+        t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()))
+    figures.fig10_friction_width(datasets, result, tmp_path / "fig10")
+    assert "μ = 1000: no β" in legends and not any("nan" in t for t in legends)

@@ -55,6 +55,11 @@ def _style(ds: xr.Dataset, label: str, color) -> tuple[dict, str]:
     return style, label if ok else f"{label} (NOT CONVERGED)"
 
 
+def _beta(beta: float, err: float) -> str:
+    """A legend's width exponent, or that none was fitted (too few layers with a width)."""
+    return f"β = {beta:.2f} ± {err:.2f}" if np.isfinite(beta) else "no β"
+
+
 def _colours(n):
     return plt.cm.viridis(np.linspace(0.0, 0.85, max(n, 1)))
 
@@ -334,7 +339,7 @@ def fig7_penetration(penetration: dict, stem) -> None:
             w = c["sides"][side]["width"]
             if not w["i"]:
                 continue
-            label = f"F/p = {ratio:g}, {side}: β = {w['beta']:.2f} ± {w['beta_err']:.2f}"
+            label = f"F/p = {ratio:g}, {side}: {_beta(w['beta'], w['beta_err'])}"
             bx.errorbar(w["i"], w["width"], yerr=w["err"], color=color, ls=ls if c["converged"] else ":", marker="o",
                         ms=3, capsize=2, lw=1, mfc=color if c["converged"] else "none",
                         label=label + ("" if c["converged"] else " (NOT CONVERGED)"))
@@ -513,11 +518,12 @@ def fig10_friction_width(responses: list[xr.Dataset], friction_width: dict, stem
         for c in (c for c in mine if c["N"] == N_max):
             i, w, e = np.array(c["layers"]), np.array(c["width"]), np.array(c["width_err"])
             ok = bool(c["converged"])
-            label = f"μ = {c['mu']:g}: β = {c['beta']:.2f} ± {c['beta_err']:.2f}" + ("" if ok else " (NOT CONVERGED)")
+            label = f"μ = {c['mu']:g}: {_beta(c['beta'], c['beta_err'])}" + ("" if ok else " (NOT CONVERGED)")
             ax.errorbar(i, w, yerr=e, color=colours[c["mu"]], marker="o", ms=3, lw=1, capsize=1.5,
                         mfc=colours[c["mu"]] if ok else "none", ls="-" if ok else ":", label=label)
         i_ref = np.array([2.0, float(N_max)])
-        top = max(max(c["width"]) for c in mine if c["N"] == N_max)
+        # the reference slopes end at the widest width (a case may have none: `response_width`)
+        top = max((max(c["width"]) for c in mine if c["N"] == N_max and c["width"]), default=1.0)
         for slope, style in ((0.5, "--"), (1.0, "-.")):
             ax.plot(i_ref, top * (i_ref / N_max) ** slope, "k" + style, lw=0.8, label=f"slope {slope:g}")
         ax.set_xscale("log")
