@@ -19,7 +19,7 @@ from pathlib import Path
 
 import xarray as xr
 from _record import write_record
-from _results import job_benchmark
+from _results import chain_attrs, cpu_per_sweep, job_benchmark
 
 from hexresponse.layout import Layout
 from hexresponse.planning import ExtensionPlan
@@ -43,13 +43,10 @@ def _run_commit(results: Path) -> str:
 
 
 def _packing_row(results: Path, folder: Path) -> list | None:
-    chains = [xr.open_dataset(p) for p in sorted(folder.glob("chain*.nc"))]
-    if not chains:
+    attrs = chain_attrs(folder)
+    if not attrs:
         return None
-    attrs = [ds.attrs for ds in chains]
-    for ds in chains:
-        ds.close()
-    per_sweep = sum(a["cpu_seconds"] for a in attrs) / sum(int(a["sweeps"]) for a in attrs)
+    per_sweep = cpu_per_sweep(attrs)
     planned = max(float(a.get("required_sweeps") or a["sweeps"]) for a in attrs)
     extension = Path(Layout(str(results)).extension_plan(folder.name))
     if extension.exists():  # the second round's plan, from the production chains themselves

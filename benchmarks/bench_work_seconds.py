@@ -15,8 +15,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import xarray as xr
 from _record import write_record
+from _results import chain_attrs, cpu_per_sweep
 
 from hexresponse.cost import WORK_SECONDS
 
@@ -24,25 +24,17 @@ COLUMNS = ["packing", "sampler", "chains", "sweeps per chain", "work per sweep",
            "ns per unit of work", "ns per unit (budget)"]
 
 
-def _chain_files(packing: Path) -> list[Path]:
-    return sorted(packing.glob("chain*.nc")) + sorted(packing.glob("extension*.nc"))
-
-
 def _row(packing: Path) -> list | None:
     """The packing's row, or None if it has no finished chain."""
-    cpu = sweeps = 0.0
-    work, sampler, chains = None, None, 0
-    for path in _chain_files(packing):
-        with xr.open_dataset(path) as ds:
-            cpu += float(ds.attrs["cpu_seconds"])
-            sweeps += int(ds.attrs["sweeps"])
-            work, sampler = int(ds.attrs["work_per_sweep"]), str(ds.attrs["sampler"])
-            chains += path.name.startswith("chain")
-    if not chains or not sweeps:
+    production = chain_attrs(packing)
+    if not production:
         return None
-    per_sweep = cpu / sweeps
-    return [packing.name, sampler, chains, round(sweeps / chains), work, round(1e3 * per_sweep, 3),
-            round(1e9 * per_sweep / work, 2), round(1e9 * WORK_SECONDS[sampler], 2)]
+    work, sampler = int(production[0]["work_per_sweep"]), str(production[0]["sampler"])
+    every = production + chain_attrs(packing, "extension*.nc")
+    per_sweep = cpu_per_sweep(every)
+    sweeps = sum(int(a["sweeps"]) for a in every)
+    return [packing.name, sampler, len(production), round(sweeps / len(production)), work,
+            round(1e3 * per_sweep, 3), round(1e9 * per_sweep / work, 2), round(1e9 * WORK_SECONDS[sampler], 2)]
 
 
 def main() -> int:
