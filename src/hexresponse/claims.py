@@ -484,10 +484,9 @@ def friction_collapse(friction_width: dict, regime: str) -> Finding:
     unconverged = {c["mu"] for c in cases if not c["converged"]}
     value = "; ".join(f"μ={c['mu']:g}: χ²/dof = {c['chi2']:.1f}/{c['dof']} (p = {c['p_value']:.2g})"
                       + (" (NOT CONVERGED inputs)" if c["mu"] in unconverged else "") for c in mine)
-    converged = all(c["converged"] for c in cases)
     verdict = "holds" if ok else "contradicted at these sizes"
     return Finding(claim, measure, value, f"N = {sorted({c['N'] for c in cases})}",
-                   verdict + ("" if converged else " (unconverged inputs)"))
+                   verdict + (" (unconverged inputs)" if unconverged else ""))
 
 
 def friction_limit(friction_width: dict) -> Finding:
