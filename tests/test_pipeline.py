@@ -136,6 +136,16 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
         figure_groups(runs_from_config(c, feasibility=False), c["figures"])
 
 
+def test_the_config_warns_where_no_move_mixes_a_frictional_case():
+    c = copy.deepcopy(PAPER)
+    c["extra_cases"] = yaml.safe_load((ROOT / "config" / "friction.yaml").read_text())["extra_cases"]
+    with pytest.warns(UserWarning, match="billiard flow runs only up to N = 12") as caught:
+        runs_from_config(c, feasibility=False)
+    flagged = [str(w.message) for w in caught if "billiard flow runs only" in str(w.message)]
+    # N = 20, mu = 1 at p2 = 0 alone: mu = 1 flows at N = 10, mu = 1000 slides nowhere, mu < tan 30 has no tail
+    assert len(flagged) == 1 and "N=20" in flagged[0] and "p2=0" in flagged[0] and "mu=1)" in flagged[0]
+
+
 def test_missing_figure_cases_give_a_clear_message():
     c = copy.deepcopy(CI)
     c["cases"] = [x for x in c["cases"] if x["p2"] == 0]

@@ -111,6 +111,20 @@ def frictional_flows(p2: float, mu: float, N: int) -> bool:
     return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= SIDEWAYS_FLOW_LAYERS))
 
 
+def unmixed_caution(case: Case) -> str | None:
+    """Why no move of the sampler is known to mix `case`, or None: at p2 = 0 with sliding friction
+    above tan 30 degrees past SIDEWAYS_FLOW_LAYERS, where the flow does not run and the chords alone
+    leave the sideways load unmixed (at N = 20, mu = 1 the friction grid's chains stop at their
+    work cap with R-hat 1.89, record grid_friction). Said once at config time, so that the run's
+    NOT CONVERGED comes as no surprise."""
+    if not case.mu or case.p2 > 0 or light_cone_holds(case.mu) or frictional_flows(case.p2, case.mu, case.N):
+        return None
+    return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
+            f"only up to N = {SIDEWAYS_FLOW_LAYERS} (its reflections off the sliding contacts grow as e^(N/2)), "
+            "and the chords alone do not mix the load the top row carries sideways: expect its chains to stop at "
+            "their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
+
+
 def flows(case: Case, sampler: str) -> bool:
     """Whether the chains of `case` end each sweep with the billiard flow: hit-and-run without
     friction, and with friction where `frictional_flows`."""
