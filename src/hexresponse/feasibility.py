@@ -18,7 +18,9 @@ a cache so that a config is never solved twice.
 from __future__ import annotations
 
 import json
+import logging
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +30,8 @@ import scipy.sparse as sp
 from .forces import ForceSystem, make_system
 from .geometry import SQRT3
 from .qcoords import QMap
+
+log = logging.getLogger(__name__)
 
 LP_SECONDS = 60.0  # the config-time LP gives up after this (a case that needs more is refused, by name)
 
@@ -370,17 +374,28 @@ def analyse(system: ForceSystem, tol: float = 1e-9) -> Hull:
     if unit != 1.0:  # solved in the loads' unit, then scaled back: exact, a power of two
         scaled = in_units(system)
         try:
-            hull = analyse(scaled, tol)
+            hull = _analyse(scaled, tol, describe_case(system))
         except InfeasibleCase as err:  # named, and its numbers given, by the loads as given
             text = str(err).replace(describe_case(scaled), describe_case(system), 1)
             raise InfeasibleCase(text.replace(_infeasibility_reason(scaled), _infeasibility_reason(system))) from None
         return Hull(system, hull.positive, hull.interior * unit, hull.margin * unit)
+    return _analyse(system, tol, describe_case(system))
+
+
+def _analyse(system: ForceSystem, tol: float, label: str) -> Hull:
+    """`analyse` in the loads' unit; `label` names the case as given, for the log."""
     hull = constructed_hull(system)
     if hull is None:
         hull = light_cone_hull(system)
     if hull is not None:
         return hull
-    return analyse_lp(system, tol)
+    # said before it starts: with friction above tan 30 degrees at p2 = 0 it takes minutes from N = 16
+    log.info("%s: the hull by linear programming (%d variables)", label, system.n_vars)
+    started = time.process_time()
+    hull = analyse_lp(system, tol)
+    log.info("%s: hull solved in %.1f CPU s; %d of %d forces can be positive", label,
+             time.process_time() - started, hull.n_free, system.n_vars)
+    return hull
 
 
 def analyse_lp(system: ForceSystem, tol: float = 1e-9) -> Hull:
