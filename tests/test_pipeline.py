@@ -104,14 +104,16 @@ def test_fig6_and_the_width_check_name_a_missing_case():
         width_check_cases(runs_from_config(c, feasibility=False), c["analysis"]["width_check"])
 
 
+def merged(base: dict, extra: dict) -> dict:
+    """`extra` over `base`, as snakemake merges a further --configfile: dicts key by key, lists replaced."""
+    out = copy.deepcopy(base)
+    for key, value in extra.items():
+        out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
 def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured():
     from hexresponse.figure_registry import wanted
-
-    def merged(base: dict, extra: dict) -> dict:  # as snakemake merges a second --configfile
-        out = copy.deepcopy(base)
-        for key, value in extra.items():
-            out[key] = merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
-        return out
 
     friction = yaml.safe_load((ROOT / "config" / "friction.yaml").read_text())
     extended = merged(yaml.safe_load((ROOT / "config" / "extended.yaml").read_text()), friction)
@@ -134,6 +136,25 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
     c["extra_cases"] = [x for x in c["extra_cases"] if x.get("mu") != 0.5 or x["p2"] == 0]
     with pytest.raises(ConfigError, match=r"fig9 compares friction.*{N: 20, p1: 1, p2: 1, F: 10, mu: 0.5}"):
         figure_groups(runs_from_config(c, feasibility=False), c["figures"])
+
+
+def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10():
+    friction = merged(PAPER, yaml.safe_load((ROOT / "config" / "friction.yaml").read_text()))
+    config = merged(friction, yaml.safe_load((ROOT / "config" / "friction-cluster.yaml").read_text()))
+    with pytest.warns(UserWarning, match="billiard flow runs only up to N = 12"):
+        runs = runs_from_config(config)
+    before = {r.name for r in runs_from_config(friction, feasibility=False)}
+    added = [r for r in runs if r.name not in before]
+    assert {(r.case.N, r.case.p2, r.case.mu) for r in added} == {(40, p2, mu) for p2 in (0.0, 1.0)
+                                                                  for mu in (0.1, 0.3, 0.5, 1, 1000)}
+    by_name = {r.name: r for r in runs}
+    fig10 = figure_groups(runs, config["figures"])["fig10"]
+    at_40 = sorted((by_name[n].case.p2, by_name[n].case.mu) for n in fig10 if by_name[n].case.N == 40)
+    assert at_40 == sorted((p2, mu) for p2 in (0.0, 1.0) for mu in (0, 0.1, 0.3, 0.5, 1, 1000))
+    # a bad entry there is named by its place in the whole grid
+    config["cluster_cases"][0] = {**config["cluster_cases"][0], "mu": -1}
+    with pytest.raises(ConfigError, match=rf"config case #{len(runs) - len(added) + 1} .*key mu"):
+        runs_from_config(config, feasibility=False)
 
 
 def test_the_config_warns_where_no_move_mixes_a_frictional_case():

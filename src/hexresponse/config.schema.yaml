@@ -86,6 +86,10 @@ properties:
     type: array
     description: "more cases, appended to cases: what a second config file adds (config/friction.yaml), since snakemake replaces lists when it merges config files"
     items: {$ref: "#/$defs/case"}
+  cluster_cases:
+    type: array
+    description: "more cases, appended after extra_cases: what a third config file adds (config/friction-cluster.yaml, N = 40 with friction)"
+    items: {$ref: "#/$defs/case"}
   analysis:
     type: object
     required: [interior_depths, edge_depths]

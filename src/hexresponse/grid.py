@@ -29,6 +29,7 @@ from .samplers import default_sampler, metropolis_caution, metropolis_refusal, s
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
+CASE_LISTS = ("cases", "extra_cases", "cluster_cases")  # the grid, in this order (`all_cases`)
 TARGET_KEYS = ("target_abs_err", "target_rel_err", "target_ess")  # any of them makes chain lengths planned
 # The pilots' batch means: 16, so that the plan's half (8 per chain) are batches of 32 sweeps
 # at the default burn_in of 512, as long as a few autocorrelation times of the slowest grains.
@@ -80,8 +81,9 @@ def validate_config(config: dict) -> None:
         return
     error = errors[0]
     path = list(error.absolute_path)
-    if len(path) >= 2 and path[0] in ("cases", "extra_cases"):
-        number = path[1] + 1 + (len(config["cases"]) if path[0] == "extra_cases" else 0)
+    if len(path) >= 2 and path[0] in CASE_LISTS:
+        earlier = CASE_LISTS[:CASE_LISTS.index(path[0])]
+        number = path[1] + 1 + sum(len(config.get(key) or []) for key in earlier)
         where = f"config case #{number} {config[path[0]][path[1]]!r}"
         if len(path) > 2:
             where += f", key {'.'.join(map(str, path[2:]))}"
@@ -209,9 +211,10 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
 
 
 def all_cases(config: dict) -> list[dict]:
-    """The grid: `cases`, then `extra_cases` (which a second config file can add, e.g.
-    `--configfile config/friction.yaml`, since snakemake replaces lists when it merges configs)."""
-    return list(config["cases"]) + list(config.get("extra_cases") or [])
+    """The grid: `cases`, then `extra_cases` and `cluster_cases` (which a second and a third
+    config file can add, e.g. `--configfile config/friction.yaml config/friction-cluster.yaml`,
+    since snakemake replaces lists when it merges configs)."""
+    return [entry for key in CASE_LISTS for entry in (config.get(key) or [])]
 
 
 def check_run_budget(run: Run, config: dict, label: str) -> CostEstimate:
@@ -246,7 +249,7 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     Returns
     -------
     list of Run
-        In the config's order: `cases`, then `extra_cases`.
+        In the config's order: `cases`, then `extra_cases` and `cluster_cases`.
 
     Raises
     ------

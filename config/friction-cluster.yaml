@@ -1,0 +1,35 @@
+# Friction at N = 40, on top of config/friction.yaml (N = 10 and 20), for a SLURM cluster. Plan
+# it, then run it (set your account and partition in profiles/slurm first):
+#   snakemake -n --profile profiles/slurm --configfile config/friction.yaml config/friction-cluster.yaml
+#   snakemake --profile profiles/slurm --configfile config/friction.yaml config/friction-cluster.yaml
+# The workflow prints the grid's CPU-hour budget first; every chain is a job. Snakemake replaces
+# lists when it merges config files, so these cases have a list of their own, `cluster_cases`,
+# and `figures.fig10.N` gains 40 (the frictionless N = 40 cases are the paper grid's). Results go
+# to results/, beside the friction grid's, whose finished cases do not run again.
+# The caps (max_work, grain or contact updates per chain) come from the work of one sweep at
+# N = 40, which the setups give: 3.5e6 under pressure and 6.0e5 at p2 = 0, mu = 0.5.
+# - Under pressure the chains flow as at N = 20, where friction took 5 760-18 432 sweeps a chain
+#   against 3 648 without; 40 000 sweeps of about 40 ms cover twice that.
+# - At p2 = 0 below tan 30 degrees the reaction exchanges mix, at N = 20 in 30 000-86 000 sweeps
+#   a chain; 350 000 of about 3.4 ms allow four times that.
+# - At p2 = 0, mu = 1 no move mixes past N = 12 (the config warns): it runs at the quick cap and
+#   is marked NOT CONVERGED. Its hull needs linear programs whose smallest interior force falls
+#   about 0.46 a layer (2e-7 of the loads at N = 18), which the setup's log times.
+# - At p2 = 0, mu = 1000 G spreads twice as wide as at N = 20 and a sweep costs about 8 times
+#   more (`hexresponse.cost`): 0.01 needs some 400 000 sweeps a chain, past any job a cluster
+#   grants; the cap allows 150 000 (about 12 CPU hours each), and the case may miss its error
+#   target, which its dataset and the findings say.
+cluster_cases:
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 2.1e+11}
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 2.1e+11}
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 2.1e+11}
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 1}
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 4.0e+12}
+  - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.1, max_work: 1.4e+11}
+  - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.3, max_work: 1.4e+11}
+  - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.5, max_work: 1.4e+11}
+  - {N: 40, p1: 1, p2: 1, F: 10, mu: 1, max_work: 1.4e+11}
+  - {N: 40, p1: 1, p2: 1, F: 10, mu: 1000, max_work: 1.4e+11}
+
+figures:
+  fig10: {N: [10, 20, 40]}
