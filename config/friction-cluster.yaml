@@ -7,18 +7,20 @@
 # and `figures.fig10.N` gains 40 (the frictionless N = 40 cases are the paper grid's). Results go
 # to results/, beside the friction grid's, whose finished cases do not run again.
 # The caps (max_work, grain or contact updates per chain) come from the work of one sweep at
-# N = 40, which the setups give: 3.5e6 under pressure and 6.0e5 at p2 = 0, mu = 0.5.
+# N = 40: 3.5e6 under pressure and 6.0e5 at p2 = 0, mu = 0.5 (record friction_setup,
+# docs/performance.md). Above tan 30 degrees at p2 = 0 the hull needs linear programs, which ran
+# past 20 minutes at N = 40 (budgeted 2500 s; a cluster job gets twice its budget).
 # - Under pressure the chains flow as at N = 20, where friction took 5 760-18 432 sweeps a chain
 #   against 3 648 without; 40 000 sweeps of about 40 ms cover twice that.
 # - At p2 = 0 below tan 30 degrees the reaction exchanges mix, at N = 20 in 30 000-86 000 sweeps
 #   a chain; 350 000 of about 3.4 ms allow four times that.
 # - At p2 = 0, mu = 1 no move mixes past N = 12 (the config warns): it runs at the quick cap and
-#   is marked NOT CONVERGED. Its hull needs linear programs whose smallest interior force falls
-#   about 0.46 a layer (2e-7 of the loads at N = 18), which the setup's log times.
-# - At p2 = 0, mu = 1000 G spreads twice as wide as at N = 20 and a sweep costs about 8 times
-#   more (`hexresponse.cost`): 0.01 needs some 400 000 sweeps a chain, past any job a cluster
-#   grants; the cap allows 150 000 (about 12 CPU hours each), and the case may miss its error
-#   target, which its dataset and the findings say.
+#   is marked NOT CONVERGED. Its hull's smallest interior force falls about 0.4 a layer (1e-8 of
+#   the loads at N = 20).
+# - At p2 = 0, mu = 1000, if G spreads twice as wide as at N = 20 (it did from N = 10 to 20) and a
+#   sweep costs about 8 times more (`hexresponse.cost`), 0.01 needs some 400 000 sweeps a chain,
+#   past most jobs a cluster grants; the cap allows about 150 000 (some 12 CPU hours each), and
+#   the case may miss its error target, which its dataset and the findings say.
 cluster_cases:
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 2.1e+11}

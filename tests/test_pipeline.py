@@ -307,6 +307,28 @@ def test_a_chains_budget_stops_at_its_work_cap_and_bounds_what_chains_took():
         assert row[column] <= 1e9 * WORK_SECONDS[row[1]], row
 
 
+def test_the_frictional_setup_budget_covers_every_recorded_setup():
+    """Each setup of record friction_setup within its estimate, the LP hulls above tan 30 degrees
+    at p2 = 0 included, and those stopped at the record's limit estimated past that limit."""
+    import json
+
+    from hexresponse.case import Case
+    from hexresponse.cost import estimate
+    record = json.loads((ROOT / "benchmarks" / "records" / "friction_setup.json").read_text())
+    col = {name: k for k, name in enumerate(record["columns"])}
+    loads = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
+    stopped = 0
+    for row in record["rows"]:
+        case = Case.build(row[col["N"]], *loads[row[col["regime"]]], mu=row[col["mu"]])
+        budget = estimate(case, "hitandrun", 4, 1, 1).setup_seconds
+        measured = row[col["setup CPU s"]]
+        if isinstance(measured, str):   # "over <limit>"
+            stopped += 1
+            measured = float(measured.split()[1])
+        assert measured <= budget, row
+    assert stopped >= 1
+
+
 def test_the_extended_grid_is_valid_and_adds_n60_and_n80():
     config = yaml.safe_load((ROOT / "config" / "extended.yaml").read_text())
     runs = runs_from_config(config)

@@ -69,6 +69,11 @@ SETUP_SECONDS = {"metropolis": (0.7, 1.0e-6, 2.0), "hitandrun": (2.0, 7e-4, 2.7)
 # friction against frictionless hit-and-run: memory, seconds per sweep, setup seconds (two
 # variables per contact, three rows per grain, and the hull's LP); rough, from N = 10 and 20
 FRICTION_FACTORS = (2.0, 2.0, 10.0)
+# At p2 = 0 above tan 30 degrees only linear programs find the frictional hull, and the setup
+# grows as ~N^3.3: 8 and 72 CPU s at N = 10 and 20 for mu = 1, 21 and 207 s for mu = 1000, and
+# still running after 20 min at N = 40 for both (benchmarks/records/friction_setup.json). This
+# law, added to the setup's, budgets 48, 280 and 2500 s.
+LP_HULL_SETUP_SECONDS = (0.0, 1.2e-2, 3.3)
 # friction's flow against the frictionless one: twice the forces, each reflecting about twice as
 # often (rounded up from N = 20 under pressure: benchmarks/records/friction_moves_N20.json)
 FRICTION_FLOW_FACTOR = 4.0
@@ -224,8 +229,10 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     chain_seconds = sweep_seconds * longest_chain
     if max_work:
         chain_seconds = min(chain_seconds, sweep_seconds * uncapped_sweeps + max_work * WORK_SECONDS[sampler])
-    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb,
-                        friction[2] * _power_law(SETUP_SECONDS[sampler], N), sweep_seconds,
+    setup_seconds = friction[2] * _power_law(SETUP_SECONDS[sampler], N)
+    if case.mu and case.p2 == 0 and not light_cone_holds(case.mu):
+        setup_seconds += _power_law(LP_HULL_SETUP_SECONDS, N)
+    return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, setup_seconds, sweep_seconds,
                         chain_seconds, chains)
 
 

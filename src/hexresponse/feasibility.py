@@ -389,7 +389,7 @@ def _analyse(system: ForceSystem, tol: float, label: str) -> Hull:
         hull = light_cone_hull(system)
     if hull is not None:
         return hull
-    # said before it starts: with friction above tan 30 degrees at p2 = 0 it takes minutes from N = 16
+    # said before it starts: with friction above tan 30 degrees at p2 = 0 it takes minutes from N = 20
     log.info("%s: the hull by linear programming (%d variables)", label, system.n_vars)
     started = time.process_time()
     hull = analyse_lp(system, tol)
