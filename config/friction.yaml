@@ -17,9 +17,10 @@
 # at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
 # sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
-# about three times the cap. At N = 20 the quick cap stops it at a worst G error of about 0.06:
-# 0.01 needs about 140 000 sweeps a chain, some 4 CPU hours, more than this grid's two, so it
-# stays marked NOT CONVERGED.
+# about three times the cap. At N = 20 the quick cap stopped it at a worst G error of about 0.06
+# (G spreads about twice as wide as at N = 10): 0.01 needs about 136 000 sweeps a chain of 27 ms,
+# some 4 CPU hours for four, which its max_work allows (163 700 sweeps of 3.36e6 updates). That
+# case alone takes two hours of this grid's wall time on two cores.
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
@@ -33,7 +34,7 @@ extra_cases:
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1000}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 5.5e+11}
   - {N: 10, p1: 1, p2: 1, F: 10}
   - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.001}
   - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.1}
