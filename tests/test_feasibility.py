@@ -144,3 +144,21 @@ def test_a_centre_lp_that_finds_no_margin_falls_back_to_a_certified_state(monkey
     assert len(calls) == 2 and hull.margin > 0
     assert hull.interior[hull.positive].min() == hull.margin and not hull.interior[~hull.positive].any()
     assert np.abs(case.system.A @ hull.interior - case.system.b).max() <= 1e-7 * max(case.p1, case.F)
+
+
+def test_only_the_slow_sideways_hull_is_announced_in_the_log(caplog):
+    """Above tan 30 degrees at p2 = 0 the hull's LPs take minutes from N = 20, so the setup's log
+    names the case (as given, not in the loads' unit) before and after them; elsewhere an LP is
+    quick, and a refused case keeps its one-line message."""
+    import logging
+    with caplog.at_level(logging.INFO, logger="hexresponse.feasibility"):
+        analyse(Case.build(4, 2.0, 0.0, 1.0, mu=1.0).system)
+    lines = [r.getMessage() for r in caplog.records]
+    assert len(lines) == 2 and all("p1=2, p2=0, F=1" in line and "mu=1" in line for line in lines)
+    assert "by linear programming" in lines[0] and "hull solved" in lines[1]
+    caplog.clear()
+    with caplog.at_level(logging.INFO, logger="hexresponse.feasibility"):
+        analyse(Case.build(4, 1.0, 1.0, 10.0, mu=1.0).system)
+        with pytest.raises(InfeasibleCase):
+            analyse(Case.build(3, 0.0, 1.0, 1.0).system)
+    assert caplog.records == []

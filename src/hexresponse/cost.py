@@ -23,7 +23,7 @@ import os
 from dataclasses import dataclass
 
 from .case import Case
-from .feasibility import light_cone_holds
+from .feasibility import carries_load_sideways, light_cone_holds
 
 BASE_MB = 300.0                  # python, numpy, numba, scipy, xarray loaded
 BYTES_PER_ENTRY = 8.0
@@ -122,7 +122,7 @@ def unmixed_caution(case: Case) -> str | None:
     leave the sideways load unmixed (at N = 20, mu = 1 the friction grid's chains stop at their
     work cap with R-hat 1.89, record grid_friction). Said once at config time, so that the run's
     NOT CONVERGED comes as no surprise."""
-    if not case.mu or case.p2 > 0 or light_cone_holds(case.mu) or frictional_flows(case.p2, case.mu, case.N):
+    if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N):
         return None
     return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
             f"only up to N = {SIDEWAYS_FLOW_LAYERS} (its reflections off the sliding contacts grow as e^(N/2)), "
@@ -230,7 +230,7 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     if max_work:
         chain_seconds = min(chain_seconds, sweep_seconds * uncapped_sweeps + max_work * WORK_SECONDS[sampler])
     setup_seconds = friction[2] * _power_law(SETUP_SECONDS[sampler], N)
-    if case.mu and case.p2 == 0 and not light_cone_holds(case.mu):
+    if carries_load_sideways(case.mu, case.p2):
         setup_seconds += _power_law(LP_HULL_SETUP_SECONDS, N)
     return CostEstimate(case, sampler, setup_mb, chain_mb, merge_mb, setup_seconds, sweep_seconds,
                         chain_seconds, chains)

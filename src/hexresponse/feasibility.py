@@ -290,6 +290,12 @@ def light_cone_holds(mu: float) -> bool:
     return mu < 1 / SQRT3
 
 
+def carries_load_sideways(mu: float, p2: float) -> bool:
+    """Whether the top row carries load sideways: at p2 = 0 with friction from tan 30 degrees,
+    where only linear programs find the hull (minutes from N = 20: `cost.LP_HULL_SETUP_SECONDS`)."""
+    return bool(mu) and p2 == 0 and not light_cone_holds(mu)
+
+
 def light_cone_hull(system: ForceSystem) -> Hull | None:
     """With friction mu < tan 30 degrees and p2 = 0: the frictionless hull, proven without an LP.
 
@@ -389,7 +395,9 @@ def _analyse(system: ForceSystem, tol: float, label: str) -> Hull:
         hull = light_cone_hull(system)
     if hull is not None:
         return hull
-    # said before it starts: with friction above tan 30 degrees at p2 = 0 it takes minutes from N = 20
+    if not carries_load_sideways(system.mu, system.loads.p2):
+        return analyse_lp(system, tol)
+    # said before they start, since they take minutes from N = 20
     log.info("%s: the hull by linear programming (%d variables)", label, system.n_vars)
     started = time.process_time()
     hull = analyse_lp(system, tol)
