@@ -20,12 +20,12 @@ import multiprocessing
 import time
 
 from _record import write_record
+from bench_friction import REGIMES
 
 from hexresponse.case import Case
 from hexresponse.cost import estimate
 from hexresponse.feasibility import constructed_hull, in_units, light_cone_hull
 
-REGIMES = {"p2 = 0": (2.0, 0.0, 1.0), "pressure": (1.0, 1.0, 10.0)}
 COLUMNS = ["N", "regime", "mu", "hull by", "variables", "can be positive", "smallest interior force / load",
            "setup CPU s", "setup s (model)", "work per sweep", "sweep ms (model)"]
 

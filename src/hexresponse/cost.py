@@ -216,7 +216,7 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
     if flows(case, sampler):
-        if case.mu and case.p2 == 0:   # above tan 30 degrees (`frictional_flows`)
+        if carries_load_sideways(case.mu, case.p2):   # flowing there means above tan 30 degrees
             flow_seconds = (SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
                             if slides(case.mu) else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))
         else:
