@@ -87,6 +87,25 @@ def test_metropolis_under_pressure_runs_with_a_warning(tmp_path):
     assert "warnings.warn" not in out.stderr
 
 
+def test_the_cli_warns_where_no_move_mixes_a_frictional_case(tmp_path):
+    """The config's caution for sliding friction above tan 30 degrees past the flow's reach comes
+    from the CLI too (the same check), before the case is costed; an absurd chain count then
+    stops it in the budget, before any LP, so the test stays cheap."""
+    path = tmp_path / "out.nc"
+    out = run("response", "--N", "13", "--p1", "2", "--p2", "0", "--F", "1", "--mu", "1", "--chains", "10000000",
+              "--sweeps", "32", "--batches", "32", "--out", str(path))
+    assert out.returncode == 2 and not path.exists()
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 2 and "Traceback" not in out.stderr
+    assert lines[0].startswith("MixingCaution: case N=13, P=27, p1=2, p2=0, F=1, right_wall=rigid, mu=1: ")
+    assert "billiard flow runs only up to N = 12" in lines[0]
+    assert lines[1].startswith("error: case N=13") and "too large for this machine" in lines[1]
+    # below the flow's reach the same case flows, and nothing is said
+    out = run("response", "--N", "12", "--p1", "2", "--p2", "0", "--F", "1", "--mu", "1", "--chains", "10000000",
+              "--sweeps", "32", "--batches", "32", "--out", str(path))
+    assert out.returncode == 2 and "MixingCaution" not in out.stderr
+
+
 def test_response_is_bit_identical_for_the_same_seed(tmp_path):
     args = ["response", "--N", "3", "--P", "5", "--p1", "1", "--p2", "1", "--F", "2", "--sweeps", "640",
             "--chains", "2", "--batches", "32", "--seed", "7", "--quiet"]

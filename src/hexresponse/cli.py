@@ -6,22 +6,14 @@ import logging
 import os
 import signal
 import sys
-import warnings
 
-from .case import Case, CaseError, MixingCaution, one_line_warnings
+from .case import Case, CaseError, one_line_warnings
 from .cost import TooLargeCase, check_budget, estimate
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .grid import sampling_defaults
 from .io import DamagedFile, write_atomic
-from .samplers import (
-    SAMPLERS,
-    SamplerError,
-    default_sampler,
-    metropolis_caution,
-    metropolis_refusal,
-    sampling_problems,
-)
+from .samplers import SAMPLERS, SamplerError, check_sampler, default_sampler, sampling_problems
 
 USER_ERRORS = (CaseError, InfeasibleCase, SamplerError, TooLargeForExact, TooLargeCase, DamagedFile)
 INTERRUPTED = 130  # the exit code of a run stopped by SIGINT or SIGTERM (128 + SIGINT)
@@ -131,10 +123,7 @@ def main(argv=None) -> int:
         case = _case(args)
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
-        if sampler == "metropolis" and (problem := metropolis_refusal(case)):
-            raise SamplerError(f"{case.describe()}: {problem}")
-        if sampler == "metropolis" and (caution := metropolis_caution(case)):
-            warnings.warn(f"{case.describe()}: {caution}", MixingCaution, stacklevel=1)
+        check_sampler(case, sampler, case.describe())
         burn_in = args.burn_in
         # before anything is built: an oversized case is refused by its estimate, in microseconds
         check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))

@@ -13,19 +13,18 @@ it affects; `.from_params()` turns them back.
 """
 from __future__ import annotations
 
-import warnings
 from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 
-from .case import Case, CaseError, MixingCaution
-from .cost import PILOTS_APART_SECONDS, CostEstimate, TooLargeCase, check_budget, estimate, unmixed_caution
+from .case import Case, CaseError
+from .cost import PILOTS_APART_SECONDS, CostEstimate, TooLargeCase, check_budget, estimate
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import FORMAT_VERSION, Layout
 from .planning import PrecisionTarget, Targets
-from .samplers import default_sampler, metropolis_caution, metropolis_refusal, sampling_problems
+from .samplers import SamplerError, check_sampler, default_sampler, sampling_problems
 
 SCHEMA = Path(__file__).with_name("config.schema.yaml")
 CASE_KEYS = ("N", "P", "p1", "p2", "F", "right_wall", "mu")
@@ -277,12 +276,10 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         label = f"config case #{n + 1} ({case.describe()})"
         s = _settings(entry, defaults, label)
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
-        if sampler == "metropolis" and (problem := metropolis_refusal(case)):
-            raise ConfigError(f"{label}: {problem}")
-        if sampler == "metropolis" and (caution := metropolis_caution(case)):
-            warnings.warn(f"{label}: {caution}", MixingCaution, stacklevel=1)
-        if caution := unmixed_caution(case):
-            warnings.warn(f"{label}: {caution}", MixingCaution, stacklevel=1)
+        try:
+            check_sampler(case, sampler, label)
+        except SamplerError as err:
+            raise ConfigError(str(err)) from None
         if case.name in seen:
             raise ConfigError(f"{label} is listed twice")
         seen.add(case.name)

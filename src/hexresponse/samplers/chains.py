@@ -3,17 +3,19 @@ from __future__ import annotations
 
 import logging
 import time
+import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..case import Case, SeedStage
+from ..case import Case, MixingCaution, SeedStage
+from ..cost import unmixed_caution
 from ..feasibility import Hull, dispersed_point
 from ..forces import FORCE_BINS, force_classes, force_histogram
 from .base import Engine, SamplerError, balance_scale, seed_kernel_rng
 from .hitandrun import HitAndRunEngine
-from .metropolis import MetropolisEngine
+from .metropolis import MetropolisEngine, metropolis_caution, metropolis_refusal
 from .setups import Setup, prepare
 
 ENGINES = {"metropolis": MetropolisEngine, "hitandrun": HitAndRunEngine}
@@ -30,6 +32,36 @@ def default_sampler(case: Case) -> str:
     """The fastest validated sampler for the case (measured in docs/performance.md):
     the paper's Metropolis with p2 = 0, hit-and-run under pressure, for the piston and with friction."""
     return "metropolis" if case.right_wall == "rigid" and case.p2 == 0 and not case.mu else "hitandrun"
+
+
+def check_sampler(case: Case, sampler: str, label: str) -> None:
+    """Refuse a sampler that cannot sample `case`, and warn where it is not known to mix it: one
+    check for the CLI and the config.
+
+    Parameters
+    ----------
+    case : Case
+        What is to be sampled.
+    sampler : str
+        One of SAMPLERS.
+    label : str
+        What names the case in the messages ("config case #3 (...)", or the case's own description).
+
+    Raises
+    ------
+    SamplerError
+        Where the sampler cannot sample the case (Metropolis with friction or the piston wall).
+
+    Warns
+    -----
+    MixingCaution
+        One per reason the chains are expected to stop NOT CONVERGED, on one line each.
+    """
+    if sampler == "metropolis" and (problem := metropolis_refusal(case)):
+        raise SamplerError(f"{label}: {problem}")
+    cautions = [metropolis_caution(case) if sampler == "metropolis" else None, unmixed_caution(case)]
+    for caution in filter(None, cautions):
+        warnings.warn(f"{label}: {caution}", MixingCaution, stacklevel=1)
 
 
 @dataclass
