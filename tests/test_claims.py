@@ -135,9 +135,11 @@ def test_the_friction_rows_report_beta_and_the_collapse_or_say_they_did_not_run(
     assert "leaves β where it is" in friction_widening(
         {**result, "cases": [{**frictionless, "beta": 0.55}, case]}, "p2 = 0").note
     # a case without a width fit says so, and an unconverged one says it loudly, in both rows
-    unfitted = {**case, "mu": 1000.0, "beta": float("nan"), "beta_err": float("nan"), "converged": 0}
+    unfitted = {**case, "mu": 1000.0, "beta": float("nan"), "beta_err": float("nan"), "converged": 0,
+                "layers": [1, 29, 31]}
     row = friction_widening({**result, "cases": [case, unfitted]}, "p2 = 0")
-    assert "μ=1000: no β (fewer than 3 fit layers with a width) (NOT CONVERGED)" in row.value
+    assert "μ=1000: no β: a width on 1 of layers 2-30, where a fit needs 3" in row.value
+    assert row.value.endswith("from its negative values) (NOT CONVERGED)")
     assert "nan" not in row.value and row.verdict == "measured (unconverged inputs)"
     unconverged = {**result, "cases": [{**c, "converged": 0} for c in result["cases"]]}
     assert "(p = 1e-05) (NOT CONVERGED inputs)" in friction_collapse(unconverged, "p2 = 0").value

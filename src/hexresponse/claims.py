@@ -23,7 +23,17 @@ import numpy as np
 import scipy.stats
 import xarray as xr
 
-from .analysis import CENTRE_FROM_LAYER, centre_series, chi2_agreement, contrast, edge_series, richest_N, row_profile
+from .analysis import (
+    CENTRE_FROM_LAYER,
+    FIT_DEPTH,
+    WIDTH_FROM_LAYER,
+    centre_series,
+    chi2_agreement,
+    contrast,
+    edge_series,
+    richest_N,
+    row_profile,
+)
 from .case import Case
 
 SIGMAS = 3.0          # a claimed difference must exceed this many standard errors
@@ -442,12 +452,16 @@ def friction_widening(friction_width: dict, regime: str) -> Finding:
 
 
 def _widening_entry(case: dict) -> str:
-    """One mu's beta, its fit layers and picture, or that no width was fitted; loud if unconverged."""
+    """One mu's beta, its fit layers and picture, or on how few layers a width was found; loud if
+    unconverged."""
     if np.isfinite(case["beta"]):
         fit = (f"β = {_pm(case['beta'], case['beta_err'], 3)} (i {case['fit_layers'][0]}-{case['fit_layers'][-1]}), "
                f"{case['picture']}")
     else:
-        fit = "no β (fewer than 3 fit layers with a width)"
+        lo, hi = WIDTH_FROM_LAYER, int(FIT_DEPTH * case["N"])
+        found = sum(lo <= i <= hi for i in case.get("layers", []))
+        fit = (f"no β: a width on {found} of layers {lo}-{hi}, where a fit needs 3 (on the others G's second "
+               "moment about the load is not positive, from its negative values)")
     return f"μ={case['mu']:g}: {fit}" + ("" if case["converged"] else " (NOT CONVERGED)")
 
 
