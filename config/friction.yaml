@@ -17,10 +17,11 @@
 # at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
 # sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
-# about three times the cap. At N = 20 the quick cap stopped it at a worst G error of about 0.06
-# (G spreads about twice as wide as at N = 10): 0.01 needs about 136 000 sweeps a chain of 27 ms,
-# some 4 CPU hours for four, which its max_work allows (163 700 sweeps of 3.36e6 updates). That
-# case alone takes two hours of this grid's wall time on two cores.
+# about three times the cap. At N = 20 the quick cap (about 3 500 sweeps a chain) leaves a worst
+# G error near 0.06 (G spreads about twice as wide as at N = 10): 0.01 takes about 135 000 sweeps
+# a chain of about 21 ms (record grid_friction), some 3 CPU hours for four, which its max_work
+# allows (163 700 sweeps of 3.36e6 updates). That case alone holds both cores for about 100
+# minutes of this grid's wall time.
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:

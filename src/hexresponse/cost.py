@@ -120,8 +120,9 @@ def unmixed_caution(case: Case) -> str | None:
     """Why no move of the sampler is known to mix `case`, or None: at p2 = 0 with sliding friction
     above tan 30 degrees past SIDEWAYS_FLOW_LAYERS, where the flow does not run and the chords alone
     leave the sideways load unmixed (at N = 20, mu = 1 the friction grid's chains stop at their
-    work cap with R-hat 1.89, record grid_friction). Said once at config time, so that the run's
-    NOT CONVERGED comes as no surprise."""
+    work cap with R-hat 1.89, record grid_friction). Said before anything is sampled, by the config
+    and the command line (`samplers.check_sampler`), so that the run's NOT CONVERGED comes as no
+    surprise."""
     if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N):
         return None
     return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
