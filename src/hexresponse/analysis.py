@@ -827,6 +827,12 @@ SIGMAS_PEAK = 3.0      # a lattice-direction peak remains where its contrast exc
 WIDTH_FROM_LAYER = 2   # the top layers are the load's own neighbourhood, not yet a spread
 
 
+def width_fit_layers(N: int) -> tuple[int, int]:
+    """The layers (first, last) on which the width exponent is fitted at N: from WIDTH_FROM_LAYER
+    to FIT_DEPTH N (the floor bends the last layers)."""
+    return WIDTH_FROM_LAYER, int(FIT_DEPTH * N)
+
+
 def response_width(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(i, sigma, sigma error) per layer: the standard deviation of the response across the
     row about the load's column, sigma^2 = sum G (X - X0)^2 / sum G, in grain diameters.
@@ -892,7 +898,8 @@ def friction_width(datasets: list[xr.Dataset], depth: float = FRICTION_DEPTH) ->
                                               int(d.attrs["N"]))):
         case = Case.from_attrs(ds.attrs)
         i, sigma, err = response_width(ds)
-        fit_on = (i >= WIDTH_FROM_LAYER) & (i <= FIT_DEPTH * case.N)
+        first, last = width_fit_layers(case.N)
+        fit_on = (i >= first) & (i <= last)
         fit = width_exponent(i[fit_on], sigma[fit_on], err[fit_on])
         layer = layer_at(depth, case.N)
         double = layer is not None and all(c > SIGMAS_PEAK * e for c, e, _, _ in

@@ -25,14 +25,13 @@ import xarray as xr
 
 from .analysis import (
     CENTRE_FROM_LAYER,
-    FIT_DEPTH,
-    WIDTH_FROM_LAYER,
     centre_series,
     chi2_agreement,
     contrast,
     edge_series,
     richest_N,
     row_profile,
+    width_fit_layers,
 )
 from .case import Case
 
@@ -458,8 +457,8 @@ def _widening_entry(case: dict) -> str:
         fit = (f"β = {_pm(case['beta'], case['beta_err'], 3)} (i {case['fit_layers'][0]}-{case['fit_layers'][-1]}), "
                f"{case['picture']}")
     else:
-        lo, hi = WIDTH_FROM_LAYER, int(FIT_DEPTH * case["N"])
-        found = sum(lo <= i <= hi for i in case.get("layers", []))
+        lo, hi = width_fit_layers(case["N"])
+        found = sum(lo <= i <= hi for i in case["layers"])
         fit = (f"no β: a width on {found} of layers {lo}-{hi}, where a fit needs 3 (on the others G's second "
                "moment about the load is not positive, from its negative values)")
     return f"μ={case['mu']:g}: {fit}" + ("" if case["converged"] else " (NOT CONVERGED)")
