@@ -8,50 +8,46 @@ chains of `sweeps` sweeps (an eighth more as burn-in) from dispersed starts, eve
 chains interleaved over two processes, so that the machine's noise falls on all alike. It prints
 and records, per rho: CPU ms per sweep, the worst grain's R-hat and bulk ESS, the largest
 standard error of W, and the figures of merit of the worst grain, bulk ESS per CPU second and
-1 / (error^2 x CPU seconds). --setup reads the case's stored setup (a run's
-results/chains/<case>/setup.npz) instead of building it: above tan 30 degrees at p2 = 0 the hull's
-linear programs take minutes. The record is flow_persistence_N<N>_mu<mu>.
+1 / (error^2 x CPU seconds). The setup is built once and read by the workers from a file;
+--setup reads the case's stored one (a run's results/chains/<case>/setup.npz) instead of building
+it: above tan 30 degrees at p2 = 0 the hull's linear programs take minutes. The record is flow_persistence_N<N>_mu<mu>.
 """
 from __future__ import annotations
 
 import argparse
 import dataclasses
 import sys
+import tempfile
 from concurrent.futures import ProcessPoolExecutor
+from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 from _record import write_record
 from _regimes import REGIMES
 
 from hexresponse.case import Case
-from hexresponse.samplers import dispersed_start, load_setup, prepare, run_chain
+from hexresponse.samplers import dispersed_start, load_setup, prepare, run_chain, save_setup
 from hexresponse.statistics import converged, summarise
 
 CHAINS = 4
 
 
-def _setup(case: Case, path: str | None):
-    return load_setup(case, path) if path else prepare(case, "hitandrun")
+@lru_cache(maxsize=1)
+def _stored_setup(case: Case, path: str):
+    """The setup at `path`, read once per worker process."""
+    return load_setup(case, path)
 
 
 def _chain(args):
-    """One chain of one variant, in a worker process (each reads or builds the setup once)."""
+    """One chain of one variant, in a worker process."""
     case, path, persistence, k, sweeps = args
-    setup = _worker_setup(case, path)
+    setup = _stored_setup(case, path)
     flow = (setup.directions.flow[0], persistence)
     mine = dataclasses.replace(setup, directions=dataclasses.replace(setup.directions, flow=flow))
     start = dispersed_start(case, setup.hull, 1, k)
     r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=mine)
     return r.batch_means, r.W_var, r.batch_size, r.cpu_seconds
-
-
-_SETUPS: dict = {}
-
-
-def _worker_setup(case: Case, path: str | None):
-    if case.name not in _SETUPS:
-        _SETUPS[case.name] = _setup(case, path)
-    return _SETUPS[case.name]
 
 
 def main() -> int:
@@ -64,13 +60,22 @@ def main() -> int:
     parser.add_argument("--setup", help="the case's setup.npz from a run, instead of building it")
     args = parser.parse_args()
     case = Case.build(args.N, *REGIMES[args.regime], mu=args.mu)
-    flow_time = _setup(case, args.setup).directions.flow[0]
-    if flow_time <= 0:
-        parser.error(f"{case.describe()}: its chains run no flow, so persistence does nothing")
-    print(f"{case.describe()}: {CHAINS} chains x {args.sweeps} sweeps per rho, flow time {flow_time:g}", flush=True)
-    jobs = [(case, args.setup, rho, k, args.sweeps) for k in range(CHAINS) for rho in args.persistence]
-    with ProcessPoolExecutor(2) as pool:
-        done = dict(zip([(rho, k) for _, _, rho, k, _ in jobs], pool.map(_chain, jobs)))
+    with tempfile.TemporaryDirectory() as tmp:
+        # built at most once, here; the workers read it from a file
+        path = args.setup or str(Path(tmp) / "setup.npz")
+        if args.setup:
+            flow_time = load_setup(case, path).directions.flow[0]
+        else:
+            setup = prepare(case, "hitandrun")
+            save_setup(setup, path)
+            flow_time = setup.directions.flow[0]
+        if flow_time <= 0:
+            parser.error(f"{case.describe()}: its chains run no flow, so persistence does nothing")
+        print(f"{case.describe()}: {CHAINS} chains x {args.sweeps} sweeps per rho, flow time {flow_time:g}",
+              flush=True)
+        jobs = [(case, path, rho, k, args.sweeps) for k in range(CHAINS) for rho in args.persistence]
+        with ProcessPoolExecutor(2) as pool:
+            done = dict(zip([(rho, k) for _, _, rho, k, _ in jobs], pool.map(_chain, jobs)))
     table = []
     for rho in args.persistence:
         runs = [done[(rho, k)] for k in range(CHAINS)]
