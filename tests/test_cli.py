@@ -64,6 +64,8 @@ SHORT = ("--sweeps", "320", "--batches", "32")  # a short chain, for inputs refu
     (["exact", "--N", "1", "--P", "3", "--p1", "1", "--p2", "0", "--F", "1", "--mu", "-0.1"], "mu must be >= 0"),
     (["exact", "--N", "1", "--P", "3", "--p1", "1", "--p2", "0", "--F", "1", "--mu", "nan"], "mu must be finite"),
     (["sample", *CASE, "--mu", "0.3", "--sampler", "metropolis", *SHORT], "cannot sample friction"),
+    (["sample", *CASE, "--sweeps", "10000000000", "--batches", "32", "--max-cpu-hours", "1"],
+     "above --max-cpu-hours = 1"),
 ])
 def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
     path = tmp_path / "out.nc"
@@ -72,6 +74,20 @@ def test_bad_input_exits_2_with_one_line_and_no_file(tmp_path, args, message):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and message in lines[0] and "Traceback" not in out.stderr
     assert not path.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("hours", ["0", "-1", "nan", "inf", "soon"])
+def test_a_cpu_limit_that_is_no_positive_number_is_refused(tmp_path, hours):
+    out = run("sample", *CASE, *SHORT, "--max-cpu-hours", hours, "--out", str(tmp_path / "out.nc"))
+    assert out.returncode == 2 and "argument --max-cpu-hours:" in out.stderr and "Traceback" not in out.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_run_within_its_cpu_limit_runs(tmp_path):
+    path = tmp_path / "chain.nc"
+    out = run("sample", *CASE, *SHORT, "--quiet", "--max-cpu-hours", "1", "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    assert path.exists()
 
 
 def test_metropolis_under_pressure_runs_with_a_warning(tmp_path):

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import os
 import signal
 import sys
@@ -45,7 +46,20 @@ def _sampling_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--batches", type=int, default=defaults["batches"],
                    help="batch means stored per chain, a multiple of 32 and at most --sweeps (default %(default)s)")
     g.add_argument("--seed", type=int, default=defaults["seed"], help="user seed (default %(default)s)")
+    g.add_argument("--max-cpu-hours", type=_positive_hours, default=None, metavar="HOURS",
+                   help="refuse, before sampling, a run whose estimate exceeds this many CPU hours, "
+                        "chains and setup together (the config's limits.cpu_hours; default: no limit)")
     g.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def _positive_hours(text: str) -> float:
+    try:
+        hours = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not hours > 0 or math.isinf(hours):
+        raise argparse.ArgumentTypeError(f"must be a positive finite number of hours, not {text}")
+    return hours
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -126,7 +140,8 @@ def main(argv=None) -> int:
         check_sampler(case, sampler, case.describe())
         burn_in = args.burn_in
         # before anything is built: an oversized case is refused by its estimate, in microseconds
-        check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in))
+        check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in),
+                     cpu_hours=args.max_cpu_hours, cpu_source="--max-cpu-hours")
         targets = [case.unloaded()] if getattr(args, "unloaded", False) else [case]
         if args.command == "response" and case.p2 > 0:
             targets.append(case.unloaded())
