@@ -1,0 +1,85 @@
+"""Variants of one case's hit-and-run directions, side by side: chains from dispersed starts,
+every variant's chains interleaved over two processes, so that the machine's noise falls on all
+alike, and the worst grain's figures of merit of each (bench_flow_persistence.py,
+bench_flow_frame.py).
+
+The setup is built once and read by the workers from a file; a run's stored setup
+(results/chains/<case>/setup.npz) may stand in for it: above tan 30 degrees at p2 = 0 the hull's
+linear programs take minutes.
+"""
+from __future__ import annotations
+
+import dataclasses
+import tempfile
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+from functools import lru_cache
+from pathlib import Path
+
+import numpy as np
+
+from hexresponse.case import Case
+from hexresponse.samplers import dispersed_start, load_setup, prepare, run_chain, save_setup
+from hexresponse.statistics import converged, summarise
+
+CHAINS = 4
+COLUMNS = ["ms/sweep", "R-hat max", "bulk ESS min", "W error max", "ESS per CPU s", "1/(err^2 CPU s)"]
+
+
+@lru_cache(maxsize=1)
+def _stored_setup(case: Case, path: str):
+    """The setup at `path`, read once per worker process."""
+    return load_setup(case, path)
+
+
+def _chain(args):
+    """One chain of one variant, in a worker process: the stored directions with `changes`."""
+    case, path, changes, k, sweeps = args
+    setup = _stored_setup(case, path)
+    mine = dataclasses.replace(setup, directions=dataclasses.replace(setup.directions, **changes))
+    start = dispersed_start(case, setup.hull, 1, k)
+    r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=mine)
+    return r.batch_means, r.W_var, r.batch_size, r.cpu_seconds
+
+
+@contextmanager
+def setup_file(case: Case, setup_path: str | None) -> Iterator[tuple[str, object]]:
+    """(path, directions) of the case's default setup: `setup_path` if given, else built once
+    here into a temporary file that the workers read."""
+    if setup_path:
+        yield setup_path, load_setup(case, setup_path).directions
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        setup = prepare(case, "hitandrun")
+        path = str(Path(tmp) / "setup.npz")
+        save_setup(setup, path)
+        yield path, setup.directions
+
+
+def compare(case: Case, setup_path: str, variants: list[tuple[dict, int]]) -> list[list]:
+    """Run CHAINS chains of each variant, (changes to the DirectionSet's fields, sweeps a chain),
+    over the setup at `setup_path`, each from a dispersed start with an eighth of its sweeps more
+    as burn-in.
+
+    Returns
+    -------
+    list of list
+        One row per variant, as COLUMNS: CPU ms per sweep, the worst grain's R-hat and bulk ESS,
+        the largest standard error of W, and the worst grain's bulk ESS per CPU second and
+        1 / (error^2 x CPU seconds).
+    """
+    jobs = [(case, setup_path, changes, k, sweeps) for k in range(CHAINS) for changes, sweeps in variants]
+    with ProcessPoolExecutor(2) as pool:
+        runs = list(pool.map(_chain, jobs))
+    rows = []
+    for v, (_changes, sweeps) in enumerate(variants):
+        mine = runs[v::len(variants)]
+        cpu = sum(r[3] for r in mine)
+        summary = summarise(np.stack([r[0] for r in mine]), np.stack([r[1] for r in mine]), mine[0][2])
+        verdict = converged(summary)
+        err = float(summary.err[summary.informative].max())
+        rows.append([round(1e3 * cpu / (CHAINS * sweeps), 2), round(verdict.rhat_max, 4),
+                     round(verdict.ess_bulk_min), float(f"{err:.3g}"), round(verdict.ess_bulk_min / cpu, 3),
+                     float(f"{1 / (err ** 2 * cpu):.4g}")])
+    return rows
