@@ -17,16 +17,17 @@
 # - At p2 = 0, mu = 1 no move mixes past N = 12 (the config warns): it runs at the quick cap and
 #   is marked NOT CONVERGED. Its hull's smallest interior force falls about 0.4 a layer (1e-8 of
 #   the loads at N = 20).
-# - At p2 = 0, mu = 1000, if G spreads twice as wide as at N = 20 (it did from N = 10 to 20) and a
-#   sweep costs about 8 times more (`hexresponse.cost`), 0.01 needs some 400 000 sweeps a chain,
-#   past most jobs a cluster grants; the cap allows about 150 000 (some 12 CPU hours each), and
-#   the case may miss its error target, which its dataset and the findings say.
+# - At p2 = 0, mu = 1000, if G spreads twice as wide as at N = 20 (it did from N = 10 to 20), 0.01
+#   needs some 400 000 sweeps a chain. The flow over the patches does about 4.5 times the work
+#   of N = 20 a sweep (it did 4.5 times N = 10's at N = 20), 1.8e6 updates, some 15 ms: the cap
+#   allows about 450 000 (some 2 CPU hours each), an extrapolation, so the case may miss its
+#   error target, which its dataset and the findings say.
 cluster_cases:
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 1}
-  - {N: 40, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 4.0e+12}
+  - {N: 40, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 8.0e+11}
   - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.1, max_work: 1.4e+11}
   - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.3, max_work: 1.4e+11}
   - {N: 40, p1: 1, p2: 1, F: 10, mu: 0.5, max_work: 1.4e+11}

@@ -10,18 +10,18 @@
 # At p2 = 0 the reaction exchanges make mu <= 0.5 cheap to mix (docs/performance.md, friction):
 # at N = 20 four times the quick preset's work cap lets them converge (about 2 CPU minutes a
 # chain). Above tan 30 degrees (mu = 1 and 1000) the top row carries load sideways, and the
-# billiard flow mixes it (docs/statistics.md). At mu = 1 its contacts slide, and the flow runs up
-# to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so a 128-sweep pilot
-# does. Its 4 x 2048 sweeps of 0.25 CPU s gave the worst grain an ESS of 1475 and a G error of
-# 0.0007, so it runs the 1024-sweep floor, and may plan up to 4096 (max_work is what 4096 take);
-# at N = 20 no move mixes it, and it stops at the cap, marked NOT CONVERGED.
-# At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the quick cap (38 300
-# sweeps of 2 ms) leaves the worst G error at 0.0144, which needs about 80 000, so that case gets
-# about three times the cap. At N = 20 the quick cap (about 3 500 sweeps a chain) leaves a worst
-# G error near 0.06 (G spreads about twice as wide as at N = 10): 0.01 takes about 135 000 sweeps
-# a chain of about 21 ms (record grid_friction), some 3 CPU hours for four, which its max_work
-# allows (163 700 sweeps of 3.36e6 updates). That case alone holds both cores for about 100
-# minutes of this grid's wall time.
+# billiard flow over the patches mixes it (docs/statistics.md). At mu = 1 its contacts slide,
+# and the flow runs up to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so
+# a 128-sweep pilot does. Four chains of 1568 sweeps gave the worst grain an ESS of 1366 and a G
+# error of 0.0008 (record grid_friction), so it runs the 1024-sweep floor, and may plan up to 4096
+# (within the quick cap: 7 400 sweeps of 1.3e6 updates); at N = 20 no move mixes it, and it stops
+# at the cap, marked NOT CONVERGED.
+# At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the worst G error needs
+# about 85 000 sweeps a chain of 0.7 ms, which the quick cap allows (107 000 of 9.0e4 updates).
+# At N = 20 the quick cap (about 24 000 sweeps a chain) leaves a worst G error near 0.02 (G
+# spreads about twice as wide as at N = 10): 0.01 takes about 135 000 sweeps a chain (record
+# grid_friction) of about 3.4 ms (record flow_frame_N20_mu1000), some 30 CPU minutes for four,
+# which its max_work allows (200 000 sweeps of 4.0e5 updates).
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
@@ -29,13 +29,13 @@ extra_cases:
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.1}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, sweeps: 1024, max_sweeps: 4096, max_work: 1.2e+11}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 3.0e+10}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, sweeps: 1024, max_sweeps: 4096}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 1}
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 5.5e+11}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 8.0e+10}
   - {N: 10, p1: 1, p2: 1, F: 10}
   - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.001}
   - {N: 10, p1: 1, p2: 1, F: 10, mu: 0.1}

@@ -19,6 +19,7 @@ from hexresponse.feasibility import (
 )
 from hexresponse.forces import ForceSystem, FrictionalForceSystem
 from hexresponse.samplers import prepare, run_chain
+from hexresponse.samplers.directions import SIDEWAYS_FRAME_SCALES
 from hexresponse.statistics import summarise
 
 
@@ -193,8 +194,14 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
                                  (2.0, 0.0, 1.0, 0.58, True), (2.0, 0.0, 1.0, 1000.0, True)):
         case = Case.build(3, p1, p2, F, mu=mu)
         setup = prepare(case, "hitandrun")
-        reflections = run_chain(case, "hitandrun", 8, 0, 8, 1, 0, setup=setup).extra["flow_reflections"]
-        assert (setup.directions.flow[0] > 0) == flows and (reflections > 0) == flows, case.describe()
+        extra = run_chain(case, "hitandrun", 8, 0, 8, 1, 0, setup=setup).extra
+        assert (setup.directions.flow[0] > 0) == flows and (extra["flow_reflections"] > 0) == flows, case.describe()
+        # at p2 = 0 the flow runs over the patches alone; the V and strip modes only chord
+        if flows and p2 == 0:
+            d = setup.directions
+            assert d.frame_scales == SIDEWAYS_FRAME_SCALES and d.n_v > 0 and d.n_strip > 0
+            assert (d.frame_row_scale()[d.n_wheels + d.n_patch:] == 0).all()
+            assert (d.groups()[1][2:4] > 0).all()
     # past SIDEWAYS_FLOW_LAYERS the flow's reflections (~e^(N/2)) cost more than a machine has
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
     # without sliding (from mu = 3) they stay flat in N, and it runs at every N

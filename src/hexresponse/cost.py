@@ -79,21 +79,22 @@ LP_HULL_SETUP_SECONDS = (0.0, 1.2e-2, 3.3)
 FRICTION_FLOW_FACTOR = 4.0
 # At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
 # flow reflects off those small forces ever more often: e^(N/2) per contact per unit time
-# (`billiard.reflection_rate`), about 0.3 CPU s a sweep at N = 10, 2 s at N = 12 and 11 s at
-# N = 14 at mu = 1 (benchmarks/records/sideways_reflections.json). The flow runs up to this many
-# layers; the budget below is 1.5 times the N = 10 sweep, scaled by the reflections and by a Gram
-# column (~N^3.4 in all).
+# (`billiard.reflection_rate`; benchmarks/records/sideways_reflections.json, 4 <= N <= 14). The
+# flow runs up to this many layers. Over the patches alone (`directions.SIDEWAYS_FRAME_SCALES`) a
+# sweep takes 17 ms at N = 10, mu = 1 (record flow_frame_N10_mu1); the budget is 1.5 times that,
+# scaled by the reflections and by the growth of a dense frame's Gram column (~N^3.4 in all), which
+# the patches' sparse one does not have: an upper bound past N = 10.
 SIDEWAYS_FLOW_LAYERS = 12
-SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.5
+SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.025
 # Without sliding (mu >= NO_SLIDING_MU) no contact of the tail reaches its cone's edge, and the flow
 # reflects ~1.5-2.5 times per force per unit time at every N (mu = 3 to 1000, N = 4 to 14), so it
 # runs at every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's
-# under pressure (a sweep of 3 ms at N = 10 and 27 ms at N = 20 at mu = 1000, against that flow's
-# 0.08 and 0.65 ms: benchmarks/records/friction_sideways_flow.json and
-# friction_no_sliding_N20_long.json). Between mu = 1.5 and 2 the rate still grows with N, more
-# slowly than e^(N/2), and the sliding law holds there as a budget (record sideways_reflections).
+# under pressure, over the chords' budget: 2.4 and 5.0 ms a sweep at N = 10 and 20, where the
+# patches' flow and the chords take 0.70 and 3.4 ms at mu = 1000 (records flow_frame_N10_mu1000
+# and flow_frame_N20_mu1000). Between mu = 1.5 and 2 the rate still grows with N, more slowly than
+# e^(N/2), and the sliding law holds there as a budget (record sideways_reflections).
 NO_SLIDING_MU = 3.0
-NO_SLIDING_FLOW_FACTOR = 50.0
+NO_SLIDING_FLOW_FACTOR = 1.0
 # CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
 # counts), which turns a max_work cap into CPU time: 15-122 ns for Metropolis (a sweep's fixed
 # cost weighs most at N = 10) and 5.3-20 ns for hit-and-run over the 59 packings of the friction

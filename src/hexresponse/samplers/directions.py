@@ -22,9 +22,9 @@ Wheels, patches and the complement span the null space, which makes the sampler 
 V modes only speed it up. How often a sweep moves along each kind is the set's `rates`
 (`FLOW_RATES` without friction, where the billiard flow over the first four kinds does the global
 mixing, `billiard`, its rows lengthened by kind, `FLOW_FRAME_SCALES`; with friction
-`FRICTION_RATES` at p2 = 0, with the flow from mu = tan 30 degrees (`frictional_flow`), and under
-pressure the frictionless rates and flow). Built once per packing (about 7 s at N = 40, 46 s at
-N = 80) and stored by `setups`.
+`FRICTION_RATES` at p2 = 0, with the flow over the patches alone from mu = tan 30 degrees
+(`frictional_flow`, `SIDEWAYS_FRAME_SCALES`), and under pressure the frictionless rates and
+flow). Built once per packing (about 7 s at N = 40, 46 s at N = 80) and stored by `setups`.
 """
 from __future__ import annotations
 
@@ -344,6 +344,13 @@ WALL_FLOW = (0.1, 0.99)
 # strip rows carry the collective modes that limit the chains (docs/performance.md).
 UNSCALED_FRAME = (1.0, 1.0, 1.0, 1.0)
 FLOW_FRAME_SCALES = (1.0, 1.0, 2.0, 3.0)
+# Friction at p2 = 0 (where the flow runs above tan 30 degrees): the patches alone, which span the
+# null space there. The V and strip rows span the packing, so in the frame they make its Gram
+# matrix dense and a reflection updates every force (24e6 entries at N = 20, mu = 1000, against
+# 2.7e5 without); out of it they still move by their chords. Side by side the worst grain's
+# 1 / (err^2 CPU s) gains 6.0x at N = 20, mu = 1000, 3.6x at N = 10, mu = 1000 and 10x at N = 10,
+# mu = 1 (benchmarks/records/flow_frame_*.json).
+SIDEWAYS_FRAME_SCALES = (1.0, 1.0, 0.0, 0.0)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
 # trade is the slow mode there (benchmarks/bench_friction.py).
 FRICTION_RATES = (1.0, 1.0, 1.0, 2.0, 1.0 / BOUNDARY_FRACTION)
@@ -513,9 +520,9 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     without top pressure, where they pay; and the dense complement of the patch modes' span in
     the null space, so that the set spans it and the sampler is exact.
 
-    At p2 = 0 the default is the exchanges and FRICTION_RATES, with the billiard flow (WALL_FLOW,
-    FLOW_FRAME_SCALES) over the patches, V, strip and exchange modes from mu = tan 30 degrees
-    (`frictional_flow`) and none below; under pressure it is the frictionless one: that flow over
+    At p2 = 0 the default is the exchanges and FRICTION_RATES, with the billiard flow (WALL_FLOW)
+    over the patches alone (SIDEWAYS_FRAME_SCALES) from mu = tan 30 degrees (`frictional_flow`)
+    and none below; under pressure it is the frictionless one: that flow over
     the patches, V and strip modes, with FLOW_RATES' chords. `rates` and `flow` override the
     defaults."""
     system = hull.system
@@ -544,8 +551,15 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     all_dirs.sort_indices()
     return DirectionSet(all_dirs.indptr.astype(np.int64), all_dirs.indices.astype(np.int64),
                         all_dirs.data.astype(np.float64), 0, int(local.shape[0]), int(v.shape[0]), int(n_boundary),
-                        int(strips.shape[0]), tuple(rates), tuple(flow),
-                        FLOW_FRAME_SCALES if flow[0] > 0 else UNSCALED_FRAME)
+                        int(strips.shape[0]), tuple(rates), tuple(flow), _frictional_frame(system.loads.p2, flow))
+
+
+def _frictional_frame(p2: float, flow: tuple[float, float]) -> tuple[float, ...]:
+    """The frame's row lengths by kind: FLOW_FRAME_SCALES under pressure, SIDEWAYS_FRAME_SCALES at
+    p2 = 0, UNSCALED_FRAME where there is no flow."""
+    if flow[0] <= 0:
+        return UNSCALED_FRAME
+    return FLOW_FRAME_SCALES if p2 > 0 else SIDEWAYS_FRAME_SCALES
 
 
 def frictional_flow(p2: float, mu: float, N: int) -> tuple[float, float]:
