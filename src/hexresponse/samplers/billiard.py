@@ -17,7 +17,9 @@ sees is a billiard on a bounded polytope, the linear image of the force polytope
 
 Any frame of self-stresses will do, so the rows need not have length 1: a row's length sets how
 fast its mode moves for the same |u|. The V rows are doubled and the strip rows tripled
-(`directions.FLOW_FRAME_SCALES`), which speeds the collective modes that limit the chains.
+(`directions.FLOW_FRAME_SCALES`), which speeds the collective modes that limit the chains; with
+friction at p2 = 0 the frame is the patches alone (`directions.SIDEWAYS_FRAME_SCALES`), whose
+Gram matrix stays sparse, where the V and strip rows would make it dense.
 
 What a reflection costs: u changes along the column D[:, k], so w = D^T u changes along the
 column k of the Gram matrix G = D^T D (`gram`), each variable of the rows through k once
