@@ -344,12 +344,12 @@ WALL_FLOW = (0.1, 0.99)
 # strip rows carry the collective modes that limit the chains (docs/performance.md).
 UNSCALED_FRAME = (1.0, 1.0, 1.0, 1.0)
 FLOW_FRAME_SCALES = (1.0, 1.0, 2.0, 3.0)
-# Friction at p2 = 0 (where the flow runs above tan 30 degrees): the patches alone, which span the
-# null space there. The V and strip rows span the packing, so in the frame they make its Gram
-# matrix dense and a reflection updates every force (24e6 entries at N = 20, mu = 1000, against
-# 2.7e5 without); out of it they still move by their chords. Side by side the worst grain's
-# 1 / (err^2 CPU s) gains 6.0x at N = 20, mu = 1000, 3.6x at N = 10, mu = 1000 and 10x at N = 10,
-# mu = 1 (benchmarks/records/flow_frame_*.json).
+# Friction at p2 = 0 (where the flow runs above tan 30 degrees): the patches alone (at N = 20 they
+# span the null space, the complement is empty; any frame keeps the flow exact). The V and strip
+# rows span the packing, so in the frame they make its Gram matrix dense and a reflection updates
+# every force (24e6 entries at N = 20, mu = 1000, against 2.7e5 without); out of it they still
+# move by their chords. Side by side the worst grain's 1 / (err^2 CPU s) gains 6.0x at N = 20,
+# mu = 1000, 3.6x at N = 10, mu = 1000 and 10x at N = 10, mu = 1 (benchmarks/records/flow_frame_*).
 SIDEWAYS_FRAME_SCALES = (1.0, 1.0, 0.0, 0.0)
 # Friction at p2 = 0: the wall group (strips and reaction exchanges) twice per sweep; the reaction
 # trade is the slow mode there (benchmarks/bench_friction.py).
