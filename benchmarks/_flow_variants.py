@@ -21,6 +21,7 @@ import numpy as np
 
 from hexresponse.case import Case
 from hexresponse.samplers import dispersed_start, load_setup, prepare, run_chain, save_setup
+from hexresponse.samplers.directions import DirectionSet
 from hexresponse.statistics import converged, summarise
 
 CHAINS = 4
@@ -33,11 +34,44 @@ def _stored_setup(case: Case, path: str):
     return load_setup(case, path)
 
 
+@dataclasses.dataclass
+class _RowLengths(DirectionSet):
+    """A direction set whose flow frame has a length per row, not per kind."""
+
+    row_lengths: np.ndarray | None = None
+
+    def frame_row_scale(self) -> np.ndarray:
+        return self.row_lengths
+
+
+def interior_row_lengths(setup, how: str) -> np.ndarray:
+    """(frame_rows,) each frame row's length: its kind's, times min(1, s / median), s the geometric
+    mean ("geometric") or the smallest ("smallest") of its forces at the hull's interior point."""
+    d = setup.directions
+    f = setup.hull.interior[np.flatnonzero(setup.hull.positive)]
+    f = f / np.median(f)
+    base = d.frame_row_scale()
+    out = np.zeros(d.frame_rows)
+    for r in np.flatnonzero(base):
+        sizes = f[d.indices[d.indptr[r]:d.indptr[r + 1]]]
+        size = np.exp(np.log(sizes).mean()) if how == "geometric" else sizes.min()
+        out[r] = base[r] * min(1.0, size)
+    return out
+
+
 def _chain(args):
-    """One chain of one variant, in a worker process: the stored directions with `changes`."""
+    """One chain of one variant, in a worker process: the stored directions with `changes`, and
+    where `changes` has "row_lengths" ("geometric" or "smallest"), frame rows shortened so."""
     case, path, changes, k, sweeps = args
     setup = _stored_setup(case, path)
-    mine = dataclasses.replace(setup, directions=dataclasses.replace(setup.directions, **changes))
+    changes = dict(changes)
+    how = changes.pop("row_lengths", None)
+    directions = dataclasses.replace(setup.directions, **changes)
+    if how:
+        mine = dataclasses.replace(setup, directions=directions)
+        fields = {f.name: getattr(directions, f.name) for f in dataclasses.fields(DirectionSet)}
+        directions = _RowLengths(**fields, row_lengths=interior_row_lengths(mine, how))
+    mine = dataclasses.replace(setup, directions=directions)
     start = dispersed_start(case, setup.hull, 1, k)
     r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=mine)
     return r.batch_means, r.W_var, r.batch_size, r.cpu_seconds
