@@ -44,11 +44,16 @@ class _RowLengths(DirectionSet):
         return self.row_lengths
 
 
-def interior_row_lengths(setup, how: str) -> np.ndarray:
+def typical_row_lengths(case: Case, setup, how: str) -> np.ndarray:
     """(frame_rows,) each frame row's length: its kind's, times min(1, s / median), s the geometric
-    mean ("geometric") or the smallest ("smallest") of its forces at the hull's interior point."""
+    mean ("geometric") or the smallest ("smallest") of its forces' typical sizes. A force's size
+    is the mean of the hull's interior point (where every force is of the loads' size) and the
+    state after 128 sweeps from it (seed 1, chain 0: the same for every chain), which holds the
+    small forces the chains hold."""
     d = setup.directions
-    f = setup.hull.interior[np.flatnonzero(setup.hull.positive)]
+    pos = np.flatnonzero(setup.hull.positive)
+    state = run_chain(case, "hitandrun", 64, 64, 32, 1, 0, setup=setup).state
+    f = 0.5 * (setup.hull.interior[pos] + state[pos])
     f = f / np.median(f)
     base = d.frame_row_scale()
     out = np.zeros(d.frame_rows)
@@ -70,7 +75,7 @@ def _chain(args):
     if how:
         mine = dataclasses.replace(setup, directions=directions)
         fields = {f.name: getattr(directions, f.name) for f in dataclasses.fields(DirectionSet)}
-        directions = _RowLengths(**fields, row_lengths=interior_row_lengths(mine, how))
+        directions = _RowLengths(**fields, row_lengths=typical_row_lengths(case, mine, how))
     mine = dataclasses.replace(setup, directions=directions)
     start = dispersed_start(case, setup.hull, 1, k)
     r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=mine)

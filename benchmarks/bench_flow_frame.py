@@ -7,9 +7,8 @@ Run by hand:  .venv/bin/python benchmarks/bench_flow_frame.py [--N 20] [--mu 100
 A variant is SCALES/TIME/SWEEPS[/ROWS]: the length of the frame's rows by kind (wheels, patches,
 V, strips; `directions.FLOW_FRAME_SCALES`, where a length of 0 leaves that kind out of the flow,
 which still moves it by its chords), the flow time per sweep, the sweeps a chain, and optionally
-each row shortened by the size of its forces at the hull's interior point, their geometric mean
-or their smallest over the median force ("geometric" or "smallest",
-`_flow_variants.interior_row_lengths`). The V and
+each row shortened by the typical size of its forces, their geometric mean or their smallest over
+the median force ("geometric" or "smallest", `_flow_variants.typical_row_lengths`). The V and
 strip rows span the packing, so with them the frame's Gram matrix is dense and a reflection
 updates every force; without them it is sparse (`billiard.Gram`). Every variant runs 4 chains
 from dispersed starts, side by side (`_flow_variants.compare`); give the cheaper ones more sweeps,
