@@ -19,9 +19,9 @@
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the worst G error needs
 # about 85 000 sweeps a chain of 0.7 ms, which the quick cap allows (107 000 of 9.0e4 updates).
 # At N = 20 the quick cap (about 24 000 sweeps a chain) leaves a worst G error near 0.02 (G
-# spreads about twice as wide as at N = 10): 0.01 takes about 135 000 sweeps a chain (record
-# grid_friction) of about 3.4 ms (record flow_frame_N20_mu1000), some 30 CPU minutes for four,
-# which its max_work allows (200 000 sweeps of 4.0e5 updates).
+# spreads about twice as wide as at N = 10): 0.01 took 190 000 sweeps a chain of about 3.5 ms
+# (record grid_friction), some 40 CPU minutes for four, which its max_work allows (200 000
+# sweeps of 4.0e5 updates).
 # Under pressure the chains flow as without friction; at N = 20 a chain's first round plans
 # about 12 000 sweeps, and the quick cap allows 14 500, so those cases get twice the cap.
 extra_cases:
