@@ -16,8 +16,9 @@
 # error of 0.0008 (record grid_friction), so it runs the 1024-sweep floor, and may plan up to 4096
 # (within the quick cap: 7 400 sweeps of 1.3e6 updates); at N = 20 no move mixes it, and it stops
 # at the cap, marked NOT CONVERGED.
-# At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the worst G error needs
-# about 85 000 sweeps a chain of 0.7 ms, which the quick cap allows (107 000 of 9.0e4 updates).
+# At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the worst G error took
+# 106 800 sweeps a chain of 0.7 ms in the grid (0.0094, at the quick cap of 107 000 sweeps of
+# 9.0e4 updates; record grid_friction), so that case gets a cap of 167 000.
 # At N = 20 the quick cap (about 24 000 sweeps a chain) leaves a worst G error near 0.02 (G
 # spreads about twice as wide as at N = 10): 0.01 took 190 000 sweeps a chain of about 3.5 ms
 # (record grid_friction), some 40 CPU minutes for four, which its max_work allows (200 000
@@ -30,7 +31,7 @@ extra_cases:
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.3}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 0.5}
   - {N: 10, p1: 2, p2: 0, F: 1, mu: 1, burn_in: 128, sweeps: 1024, max_sweeps: 4096}
-  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000}
+  - {N: 10, p1: 2, p2: 0, F: 1, mu: 1000, max_work: 1.5e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 1.6e+10}
   - {N: 20, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 1.6e+10}
