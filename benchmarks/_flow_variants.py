@@ -14,7 +14,7 @@ import tempfile
 from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
-from functools import lru_cache
+from functools import cache, lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -64,21 +64,28 @@ def typical_row_lengths(case: Case, setup, how: str) -> np.ndarray:
     return out
 
 
-def _chain(args):
-    """One chain of one variant, in a worker process: the stored directions with `changes`, and
-    where `changes` has "row_lengths" ("geometric" or "smallest"), frame rows shortened so."""
-    case, path, changes, k, sweeps = args
+@cache
+def _variant_setup(case: Case, path: str, changes: tuple):
+    """The stored setup with the DirectionSet fields `changes` ((name, value) pairs), and where
+    they hold ("row_lengths", "geometric" or "smallest") frame rows shortened so; built once per
+    variant in a worker process, since its row lengths cost a short chain."""
     setup = _stored_setup(case, path)
     changes = dict(changes)
     how = changes.pop("row_lengths", None)
     directions = dataclasses.replace(setup.directions, **changes)
     if how:
-        mine = dataclasses.replace(setup, directions=directions)
         fields = {f.name: getattr(directions, f.name) for f in dataclasses.fields(DirectionSet)}
-        directions = _RowLengths(**fields, row_lengths=typical_row_lengths(case, mine, how))
-    mine = dataclasses.replace(setup, directions=directions)
+        lengths = typical_row_lengths(case, dataclasses.replace(setup, directions=directions), how)
+        directions = _RowLengths(**fields, row_lengths=lengths)
+    return dataclasses.replace(setup, directions=directions)
+
+
+def _chain(args):
+    """One chain of one variant, in a worker process (`_variant_setup`)."""
+    case, path, changes, k, sweeps = args
+    setup = _variant_setup(case, path, tuple(changes.items()))
     start = dispersed_start(case, setup.hull, 1, k)
-    r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=mine)
+    r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=setup)
     return r.batch_means, r.W_var, r.batch_size, r.cpu_seconds
 
 
