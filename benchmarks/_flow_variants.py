@@ -85,7 +85,8 @@ def _chain(args):
     case, path, changes, k, sweeps = args
     setup = _variant_setup(case, path, tuple(changes.items()))
     start = dispersed_start(case, setup.hull, 1, k)
-    r = run_chain(case, "hitandrun", sweeps, sweeps // 8, 256, 1, k, start=start, setup=setup)
+    # at most 256 stored batches, and one sweep each for chains shorter than that
+    r = run_chain(case, "hitandrun", sweeps, sweeps // 8, min(256, sweeps), 1, k, start=start, setup=setup)
     return r.batch_means, r.W_var, r.batch_size, r.cpu_seconds
 
 

@@ -14,8 +14,9 @@ updates every force; without them it is sparse (`billiard.Gram`). Every variant 
 from dispersed starts, side by side (`_flow_variants.compare`); give the cheaper ones more sweeps,
 so that each gets a similar CPU time. It prints and records, per variant, the worst grain's
 figures of merit, bulk ESS per CPU second and 1 / (error^2 x CPU seconds). --setup reads the
-case's stored setup (a run's results/chains/<case>/setup.npz) instead of building it. The record
-is flow_frame_N<N>_mu<mu>, or --name.
+case's stored setup (a run's results/chains/<case>/setup.npz) instead of building it. Past
+`cost.SIDEWAYS_FLOW_LAYERS` the case's own set has no flow, and the variants run it with
+`directions.WALL_FLOW`'s persistence. The record is flow_frame_N<N>_mu<mu>, or --name.
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from _record import write_record
 from _regimes import REGIMES
 
 from hexresponse.case import Case
+from hexresponse.samplers.directions import WALL_FLOW
 
 DEFAULT_VARIANTS = ["1,1,2,3/0.1/16384", "1,1,0,0/0.1/65536", "1,1,0,0/0.3/65536"]
 
@@ -57,7 +59,8 @@ def main() -> int:
     args = parser.parse_args()
     case = Case.build(args.N, *REGIMES[args.regime], mu=args.mu)
     with setup_file(case, args.setup) as (path, directions):
-        persistence = directions.flow[1]
+        # past cost.SIDEWAYS_FLOW_LAYERS the case's own set has no flow: take the flow's persistence
+        persistence = directions.flow[1] or WALL_FLOW[1]
         print(f"{case.describe()}: {CHAINS} chains per variant, default frame {directions.frame_scales}, "
               f"flow {directions.flow}", flush=True)
         variants = [({"frame_scales": lengths, "flow": (time, persistence), **({"row_lengths": how} if how else {})},
