@@ -83,6 +83,19 @@ def test_a_cpu_limit_that_is_no_positive_number_is_refused(tmp_path, hours):
     assert list(tmp_path.iterdir()) == []
 
 
+def test_the_flows_layer_limit_is_an_option_recorded_where_it_decides(tmp_path):
+    """At p2 = 0 with sliding friction above tan 30 degrees the flow runs up to --sideways-flow-layers:
+    below that N the run warns it will not mix; the response's provenance names the limit."""
+    path = tmp_path / "response.nc"
+    out = run("response", *CASE, "--mu", "1", *SHORT, "--chains", "2", "--quiet", "--sideways-flow-layers", "2",
+              "--out", str(path))
+    assert out.returncode == 0, out.stderr
+    assert "only up to N = 2 (sideways_flow_layers" in out.stderr
+    assert "sideways_flow_layers" in str(xr.open_dataset(path).attrs)
+    bad = run("sample", *CASE, *SHORT, "--sideways-flow-layers", "0", "--out", str(tmp_path / "bad.nc"))
+    assert bad.returncode == 2 and "argument --sideways-flow-layers:" in bad.stderr and not (tmp_path / "bad.nc").exists()
+
+
 def test_a_run_within_its_cpu_limit_runs(tmp_path):
     path = tmp_path / "chain.nc"
     out = run("sample", *CASE, *SHORT, "--quiet", "--max-cpu-hours", "1", "--out", str(path))

@@ -209,6 +209,40 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
     assert frictional_flows(1.0, 1.0, 80)
 
 
+def test_the_flows_layer_limit_is_a_setting_that_reaches_the_setup_the_budget_and_the_caution(tmp_path):
+    """sampling.sideways_flow_layers moves the limit of the flow where the contacts slide: past it
+    the chords alone run and the config warns; within it the setup's set flows, and the budget
+    counts the flow. It reaches only the cases it decides, so changing it reruns those alone."""
+    import warnings
+
+    from hexresponse.case import MixingCaution
+    from hexresponse.grid import ChainSpec, Run
+    from hexresponse.jobs import prepare_job
+    from hexresponse.samplers import load_setup
+    from hexresponse.samplers.chains import check_sampler
+
+    sliding = Case.build(4, 2.0, 0.0, 1.0, mu=1.0)
+    runs = {layers: Run(sliding, "hitandrun", 2, 64, 32, 32, 1, sideways_flow_layers=layers) for layers in (3, 4)}
+    for layers, run in runs.items():
+        spec = run.chain_spec()
+        assert spec.params()["sideways_flow_layers"] == layers and ChainSpec.from_params(spec.params()) == spec
+        assert Run.from_params(run.params()) == run
+        prepare_job(spec, tmp_path / f"setup{layers}.npz")
+        flow = load_setup(sliding, tmp_path / f"setup{layers}.npz").directions.flow
+        assert (flow[0] > 0) == (layers >= 4)
+    assert runs[4].cost().sweep_seconds > runs[3].cost().sweep_seconds
+    with pytest.warns(MixingCaution, match="runs only up to N = 3 \\(sideways_flow_layers"):
+        check_sampler(sliding, "hitandrun", "case", 3)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_sampler(sliding, "hitandrun", "case", 4)
+    # no sliding, or under pressure, or below tan 30 degrees: the limit decides nothing and is no parameter
+    for other in (Case.build(4, 2.0, 0.0, 1.0, mu=1000.0), Case.build(4, 1.0, 1.0, 3.0, mu=1.0),
+                  Case.build(4, 2.0, 0.0, 1.0, mu=0.5), Case.build(4, 2.0, 0.0, 1.0)):
+        spec = ChainSpec(other, "hitandrun", 32, 32, 1, sideways_flow_layers=2)
+        assert "sideways_flow_layers" not in spec.params() and spec.prepare_options() == {}
+
+
 @pytest.mark.parametrize("p2, F", [(0.0, 1.0), (1.0, 3.0)])
 def test_reaction_exchanges_trade_load_between_two_rows_of_the_rigid_wall_only(p2, F):
     from hexresponse.samplers.directions import exchange_modes

@@ -159,6 +159,29 @@ def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10(
         runs_from_config(config, feasibility=False)
 
 
+def test_a_cluster_entry_replaces_an_earlier_entrys_settings_for_its_case():
+    from hexresponse.cost import SIDEWAYS_FLOW_LAYERS
+    from hexresponse.grid import sampling_defaults
+
+    assert sampling_defaults()["sideways_flow_layers"] == SIDEWAYS_FLOW_LAYERS
+    c = copy.deepcopy(CI)
+    case = {"N": 4, "p1": 2, "p2": 0, "F": 1, "mu": 1}
+    c["extra_cases"] = [{**case, "max_work": 1e8}, {"N": 3, "p1": 2, "p2": 0, "F": 1, "mu": 0.3}]
+    c["cluster_cases"] = [{**case, "sideways_flow_layers": 3, "max_work": 1e9}]
+    with pytest.warns(MixingCaution, match="only up to N = 3"):
+        runs = runs_from_config(c, feasibility=False)
+    names = [r.name for r in runs]
+    replaced = runs[len(CI["cases"])]
+    assert len(names) == len(set(names)) == len(CI["cases"]) + 2   # in the earlier entry's place
+    assert (replaced.case.N, replaced.max_work, replaced.sideways_flow_layers) == (4, 1e9, 3)
+    # twice within a list, or twice in cluster_cases, is still a mistake
+    for lists in ({"extra_cases": [case, case]}, {"cluster_cases": [case, case]}):
+        with pytest.raises(ConfigError, match="is listed twice"):
+            runs_from_config({**copy.deepcopy(CI), **lists}, feasibility=False)
+    with pytest.raises(ConfigError, match="sideways_flow_layers: 0 is less than the minimum of 1"):
+        runs_from_config(with_case({**case, "sideways_flow_layers": 0}), feasibility=False)
+
+
 def test_the_config_warns_where_no_move_mixes_a_frictional_case():
     c = copy.deepcopy(PAPER)
     c["extra_cases"] = yaml.safe_load((ROOT / "config" / "friction.yaml").read_text())["extra_cases"]

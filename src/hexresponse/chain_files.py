@@ -74,11 +74,11 @@ def chain_dataset(case: Case, result: ChainResult, seed: int, chain: int, stage:
 
 def sample_chain(case: Case, sampler: str, sweeps: int, burn_in: int, n_batches: int, seed: int, chain: int,
                  quiet: bool = True, start: np.ndarray | None = None, stage: int = 0,
-                 attrs: dict | None = None, setup=None) -> xr.Dataset:
+                 attrs: dict | None = None, setup=None, options: dict | None = None) -> xr.Dataset:
     """Run one chain (`samplers.run_chain`, with the same arguments) and return its chain file
     (`chain_dataset`)."""
     result = run_chain(case, sampler, sweeps, burn_in, n_batches, seed, chain, quiet=quiet, start=start, stage=stage,
-                       setup=setup)
+                       setup=setup, options=options)
     return chain_dataset(case, result, seed, chain, stage, attrs)
 
 

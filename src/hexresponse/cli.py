@@ -9,7 +9,7 @@ import signal
 import sys
 
 from .case import Case, CaseError, one_line_warnings
-from .cost import TooLargeCase, check_budget, estimate
+from .cost import TooLargeCase, check_budget, estimate, layer_limited
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .grid import sampling_defaults
@@ -49,7 +49,20 @@ def _sampling_arguments(p: argparse.ArgumentParser) -> None:
     g.add_argument("--max-cpu-hours", type=_positive_hours, default=None, metavar="HOURS",
                    help="refuse, before sampling, a run whose estimate exceeds this many CPU hours, "
                         "chains and setup together (the config's limits.cpu_hours; default: no limit)")
+    g.add_argument("--sideways-flow-layers", type=_positive_layers, default=defaults["sideways_flow_layers"],
+                   metavar="N", help="at p2 = 0 with sliding friction above tan 30 degrees, the billiard flow runs up "
+                                     "to this N, the chords alone past it (default %(default)s)")
     g.add_argument("--quiet", action="store_true", help="no progress on stderr")
+
+
+def _positive_layers(text: str) -> int:
+    try:
+        layers = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+    if layers < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {layers}")
+    return layers
 
 
 def _positive_hours(text: str) -> float:
@@ -137,11 +150,15 @@ def main(argv=None) -> int:
         case = _case(args)
         _check_sampling(args, case)
         sampler = args.sampler or default_sampler(case)
-        check_sampler(case, sampler, case.describe())
+        layers = args.sideways_flow_layers
+        check_sampler(case, sampler, case.describe(), layers)
         burn_in = args.burn_in
         # before anything is built: an oversized case is refused by its estimate, in microseconds
-        check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in),
+        check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in,
+                              sideways_flow_layers=layers),
                      cpu_hours=args.max_cpu_hours, cpu_source="--max-cpu-hours")
+        limited = layer_limited(case)   # then the layer limit is a setting of the result
+        options = {"sideways_flow_layers": layers} if limited else None
         targets = [case.unloaded()] if getattr(args, "unloaded", False) else [case]
         if args.command == "response" and case.p2 > 0:
             targets.append(case.unloaded())
@@ -149,13 +166,14 @@ def main(argv=None) -> int:
             check_feasible(target.system)  # infeasible cases stop here, before any sampling
         if args.command == "sample":
             ds = sample_chain(targets[0], sampler, args.sweeps, burn_in, args.batches, args.seed, args.chain,
-                              args.quiet)
+                              args.quiet, options=options)
             write_atomic(ds, args.out)
             return 0
-        runs = [[sample_chain(t, sampler, args.sweeps, burn_in, args.batches, args.seed, c, args.quiet)
-                 for c in range(args.chains)] for t in targets]
+        runs = [[sample_chain(t, sampler, args.sweeps, burn_in, args.batches, args.seed, c, args.quiet,
+                              options=options) for c in range(args.chains)] for t in targets]
         config = {"sampler": sampler, "sweeps": args.sweeps, "burn_in": burn_in, "batches": args.batches,
-                  "chains": args.chains, "seed": args.seed, **case.as_dict()}
+                  "chains": args.chains, "seed": args.seed, **case.as_dict(),
+                  **({"sideways_flow_layers": layers} if limited else {})}
         ds = merge_chains(case, runs[0], runs[1] if len(runs) > 1 else None, config=config)
         write_atomic(ds, args.out)
         return 0

@@ -108,34 +108,41 @@ def slides(mu: float) -> bool:
     return mu < NO_SLIDING_MU
 
 
-def frictional_flows(p2: float, mu: float, N: int) -> bool:
+def layer_limited(case: Case) -> bool:
+    """Whether the flow's layer limit decides if `case`'s chains flow: at p2 = 0 with sliding
+    friction above tan 30 degrees (`frictional_flows`)."""
+    return carries_load_sideways(case.mu, case.p2) and slides(case.mu)
+
+
+def frictional_flows(p2: float, mu: float, N: int, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
     """Whether frictional hit-and-run flows: under pressure; and at p2 = 0 where the light cone
     breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at
-    every N without sliding (`slides`) and up to SIDEWAYS_FLOW_LAYERS with it, past
-    which the reflections off the sliding contacts cost more than a machine has
-    (`samplers.directions.frictional_flow` takes its flow from this; docs/performance.md, friction)."""
-    return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= SIDEWAYS_FLOW_LAYERS))
+    every N without sliding (`slides`) and up to `layers` with it (the config's
+    sampling.sideways_flow_layers, by default SIDEWAYS_FLOW_LAYERS, past which the reflections off
+    the sliding contacts cost more than a laptop has; `samplers.directions.frictional_flow` takes
+    its flow from this; docs/performance.md, friction)."""
+    return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= layers))
 
 
-def unmixed_caution(case: Case) -> str | None:
+def unmixed_caution(case: Case, layers: int = SIDEWAYS_FLOW_LAYERS) -> str | None:
     """Why no move of the sampler is known to mix `case`, or None: at p2 = 0 with sliding friction
-    above tan 30 degrees past SIDEWAYS_FLOW_LAYERS, where the flow does not run and the chords alone
-    leave the sideways load unmixed (at N = 20, mu = 1 the friction grid's chains stop at their
-    work cap with R-hat 1.89, record grid_friction). Said before anything is sampled, by the config
-    and the command line (`samplers.check_sampler`), so that the run's NOT CONVERGED comes as no
-    surprise."""
-    if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N):
+    above tan 30 degrees past `layers` (`frictional_flows`), where the flow does not run and the
+    chords alone leave the sideways load unmixed (at N = 20, mu = 1 the friction grid's chains stop
+    at their work cap with R-hat 1.89, record grid_friction). Said before anything is sampled, by
+    the config and the command line (`samplers.check_sampler`), so that the run's NOT CONVERGED
+    comes as no surprise."""
+    if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N, layers):
         return None
     return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
-            f"only up to N = {SIDEWAYS_FLOW_LAYERS} (its reflections off the sliding contacts grow as e^(N/2)), "
-            "and the chords alone do not mix the load the top row carries sideways: expect its chains to stop at "
-            "their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
+            f"only up to N = {layers} (sideways_flow_layers; its reflections off the sliding contacts grow as "
+            "e^(N/2)), and the chords alone do not mix the load the top row carries sideways: expect its chains "
+            "to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
 
 
-def flows(case: Case, sampler: str) -> bool:
+def flows(case: Case, sampler: str, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
     """Whether the chains of `case` end each sweep with the billiard flow: hit-and-run without
-    friction, and with friction where `frictional_flows`."""
-    return sampler == "hitandrun" and (not case.mu or frictional_flows(case.p2, case.mu, case.N))
+    friction, and with friction where `frictional_flows` (with the layer limit `layers`)."""
+    return sampler == "hitandrun" and (not case.mu or frictional_flows(case.p2, case.mu, case.N, layers))
 
 
 def n_grains(N: int, P: int) -> int:
@@ -188,11 +195,14 @@ class CostEstimate:
 
 
 def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain: int,
-             max_work: float | None = None, uncapped_sweeps: int = 0) -> CostEstimate:
+             max_work: float | None = None, uncapped_sweeps: int = 0,
+             sideways_flow_layers: int = SIDEWAYS_FLOW_LAYERS) -> CostEstimate:
     """The estimate for `case` sampled by `sampler` with `chains` chains of at most
     `longest_chain` sweeps, storing `batches` batch means each; with `max_work`, the sweeps past
     `uncapped_sweeps` (the pilot and the floor, which run whatever the cap) do at most that much
-    of the engine's work, WORK_SECONDS[sampler] CPU seconds a unit."""
+    of the engine's work, WORK_SECONDS[sampler] CPU seconds a unit. The billiard flow runs where
+    `flows` says, with the layer limit `sideways_flow_layers`."""
+    flowing = flows(case, sampler, sideways_flow_layers)
     N, P = case.N, case.P
     n = n_grains(N, P)
     mb = 1.0 / 2 ** 20
@@ -210,14 +220,14 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     batch_mb = batches * n * BYTES_PER_ENTRY * mb
     chain_mb = BASE_MB + system_mb + directions_mb + 3 * batch_mb
     if sampler == "hitandrun":
-        per_entry = KERNEL_BYTES_PER_ENTRY + (FRAME_BYTES_PER_ENTRY if flows(case, sampler) else 0.0)
+        per_entry = KERNEL_BYTES_PER_ENTRY + (FRAME_BYTES_PER_ENTRY if flowing else 0.0)
         chain_mb += friction[0] * v_entries * per_entry * mb
-        if flows(case, sampler):
+        if flowing:
             chain_mb += min(gram_mb(case), GRAM_LIMIT_MB)
     packings = 2 if case.p2 > 0 else 1
     merge_mb = BASE_MB + 2 * packings * chains * batch_mb
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
-    if flows(case, sampler):
+    if flowing:
         if carries_load_sideways(case.mu, case.p2):   # flowing there means above tan 30 degrees
             flow_seconds = (SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
                             if slides(case.mu) else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))

@@ -20,7 +20,15 @@ from pathlib import Path
 import numpy as np
 
 from .case import Case, CaseError
-from .cost import PILOTS_APART_SECONDS, CostEstimate, TooLargeCase, check_budget, estimate
+from .cost import (
+    PILOTS_APART_SECONDS,
+    SIDEWAYS_FLOW_LAYERS,
+    CostEstimate,
+    TooLargeCase,
+    check_budget,
+    estimate,
+    layer_limited,
+)
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import FORMAT_VERSION, Layout
 from .planning import PrecisionTarget, Targets
@@ -101,18 +109,28 @@ class ChainSpec:
     burn_in: int
     batches: int
     seed: int
+    sideways_flow_layers: int = SIDEWAYS_FLOW_LAYERS   # the flow's layer limit (`cost.frictional_flows`)
 
     def params(self) -> dict:
         """The chain's settings as a plain dict (snakemake reruns a rule whose params change): the
-        file format's version is one, so a new version resamples."""
-        return {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
-                "seed": self.seed, "format_version": FORMAT_VERSION}
+        file format's version is one, so a new version resamples. The flow's layer limit is one
+        only where it decides whether the chains flow (`cost.layer_limited`), so that changing it
+        reruns those cases alone."""
+        p = {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
+             "seed": self.seed, "format_version": FORMAT_VERSION}
+        if layer_limited(self.case):
+            p["sideways_flow_layers"] = self.sideways_flow_layers
+        return p
+
+    def prepare_options(self) -> dict:
+        """What `samplers.prepare` takes from the settings: the flow's layer limit."""
+        return {"sideways_flow_layers": self.sideways_flow_layers} if layer_limited(self.case) else {}
 
     @classmethod
     def from_params(cls, p: dict) -> ChainSpec:
         # Fig 1's state settings name no batches (its chain keeps only its last state)
         return cls(Case.from_attrs(p), str(p["sampler"]), int(p["burn_in"]), int(p.get("batches", PILOT_BATCHES)),
-                   int(p["seed"]))
+                   int(p["seed"]), int(p.get("sideways_flow_layers", SIDEWAYS_FLOW_LAYERS)))
 
 
 @dataclass(frozen=True)
@@ -133,6 +151,7 @@ class Run:
     collapse_depths: tuple = ((), ())      # (interior, edge) depths, for the relative target
     target_ess: float | None = None        # bulk ESS wanted on every grain, planned with the error target
     max_work: float | None = None          # cap on sweeps x work per sweep, per chain
+    sideways_flow_layers: int = SIDEWAYS_FLOW_LAYERS   # the flow's layer limit (`cost.frictional_flows`)
 
     @property
     def name(self) -> str:
@@ -154,10 +173,11 @@ class Run:
 
     def cost(self) -> CostEstimate:
         return estimate(self.case, self.sampler, self.chains, self.batches, self.longest_chain,
-                        self.max_work if self.targeted else None, self.burn_in + self.sweeps)
+                        self.max_work if self.targeted else None, self.burn_in + self.sweeps,
+                        self.sideways_flow_layers)
 
     def chain_spec(self) -> ChainSpec:
-        return ChainSpec(self.case, self.sampler, self.burn_in, self.batches, self.seed)
+        return ChainSpec(self.case, self.sampler, self.burn_in, self.batches, self.seed, self.sideways_flow_layers)
 
     def targets(self) -> Targets:
         """What the run's plans depend on (`planning.Targets`); the relative error target
@@ -193,7 +213,8 @@ class Run:
                    burn_in=spec.burn_in, batches=spec.batches, seed=spec.seed,
                    target_abs_err=p.get("target_abs_err"), target_rel_err=p.get("target_rel_err"),
                    max_sweeps=p.get("max_sweeps"), F_ref=p.get("F_ref"), collapse_depths=depths,
-                   target_ess=p.get("target_ess"), max_work=p.get("max_work"))
+                   target_ess=p.get("target_ess"), max_work=p.get("max_work"),
+                   sideways_flow_layers=spec.sideways_flow_layers)
 
 
 def _settings(entry: dict, defaults: dict, label: str) -> dict:
@@ -212,7 +233,8 @@ def _settings(entry: dict, defaults: dict, label: str) -> dict:
 def all_cases(config: dict) -> list[dict]:
     """The grid: `cases`, then `extra_cases` and `cluster_cases` (which a second and a third
     config file can add, e.g. `--configfile config/friction.yaml config/friction-cluster.yaml`,
-    since snakemake replaces lists when it merges configs)."""
+    since snakemake replaces lists when it merges configs). A `cluster_cases` entry for a case of
+    the earlier lists replaces that entry's settings (`runs_from_config`)."""
     return [entry for key in CASE_LISTS for entry in (config.get(key) or [])]
 
 
@@ -248,7 +270,9 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
     Returns
     -------
     list of Run
-        In the config's order: `cases`, then `extra_cases` and `cluster_cases`.
+        In the config's order: `cases`, then `extra_cases` and `cluster_cases`; a
+        `cluster_cases` entry for a case listed before takes that case's place and settings
+        (a cluster's longer caps, or the flow's layer limit).
 
     Raises
     ------
@@ -266,7 +290,8 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         defaults.update(presets[preset])
     analysis = config["analysis"]
     depths = (tuple(analysis["interior_depths"]), tuple(analysis["edge_depths"]))
-    runs, seen = [], set()
+    runs, seen = [], {}   # case name -> (its index in runs, whether a cluster_cases entry)
+    first_cluster = sum(len(config.get(key) or []) for key in CASE_LISTS[:-1])
     for n, entry in enumerate(all_cases(config)):
         try:
             case = Case.build(entry["N"], entry["p1"], entry["p2"], entry["F"], P=entry.get("P"),
@@ -276,17 +301,19 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
         label = f"config case #{n + 1} ({case.describe()})"
         s = _settings(entry, defaults, label)
         sampler = default_sampler(case) if s["sampler"] == "auto" else s["sampler"]  # the schema's enum
+        clustered = n >= first_cluster
+        earlier = seen.get(case.name)
+        if earlier is not None and (earlier[1] or not clustered):
+            raise ConfigError(f"{label} is listed twice")
         try:
-            check_sampler(case, sampler, label)
+            check_sampler(case, sampler, label, s["sideways_flow_layers"])
         except SamplerError as err:
             raise ConfigError(str(err)) from None
-        if case.name in seen:
-            raise ConfigError(f"{label} is listed twice")
-        seen.add(case.name)
         run = Run(case=case, sampler=sampler, chains=s["chains"], sweeps=s["sweeps"], burn_in=s["burn_in"],
                   batches=s["batches"], seed=s["seed"], target_abs_err=s.get("target_abs_err"),
                   target_rel_err=s.get("target_rel_err"), max_sweeps=s.get("max_sweeps"), collapse_depths=depths,
-                  target_ess=s.get("target_ess"), max_work=s.get("max_work"))
+                  target_ess=s.get("target_ess"), max_work=s.get("max_work"),
+                  sideways_flow_layers=s["sideways_flow_layers"])
         check_run_budget(run, config, label)
         if feasibility:
             for target in (case, case.unloaded()) if case.p2 > 0 else (case,):
@@ -294,7 +321,12 @@ def runs_from_config(config: dict, feasibility: bool = True) -> list[Run]:
                     check_feasible(target.system, cache)
                 except InfeasibleCase as err:
                     raise ConfigError(f"config case #{n + 1}: {err}") from None
-        runs.append(run)
+        if earlier is not None:   # a cluster_cases entry replaces an earlier list's settings for its case
+            runs[earlier[0]] = run
+            seen[case.name] = (earlier[0], True)
+        else:
+            seen[case.name] = (len(runs), clustered)
+            runs.append(run)
     return runs
 
 

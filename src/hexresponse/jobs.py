@@ -85,7 +85,7 @@ def prepare_job(spec: ChainSpec, out: str, baseline_setup: str | None = None) ->
     """The hull and direction set of one packing, shared by all its pilot and production chains;
     the direction set comes from its baseline's setup where that has the same one."""
     shared = load_setup(spec.case.unloaded(), baseline_setup) if baseline_setup else None
-    setup = prepare(spec.case, spec.sampler, shared=shared)
+    setup = prepare(spec.case, spec.sampler, spec.prepare_options(), shared=shared)
     if shared is not None:
         log.info("%s: direction set %s", spec.case.describe(),
                  "taken from the baseline's setup" if setup.directions is shared.directions

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..case import Case, MixingCaution, SeedStage
-from ..cost import unmixed_caution
+from ..cost import SIDEWAYS_FLOW_LAYERS, unmixed_caution
 from ..feasibility import Hull, dispersed_point
 from ..forces import FORCE_BINS, force_classes, force_histogram
 from .base import Engine, SamplerError, balance_scale, seed_kernel_rng
@@ -34,7 +34,7 @@ def default_sampler(case: Case) -> str:
     return "metropolis" if case.right_wall == "rigid" and case.p2 == 0 and not case.mu else "hitandrun"
 
 
-def check_sampler(case: Case, sampler: str, label: str) -> None:
+def check_sampler(case: Case, sampler: str, label: str, sideways_flow_layers: int = SIDEWAYS_FLOW_LAYERS) -> None:
     """Refuse a sampler that cannot sample `case`, and warn where it is not known to mix it: one
     check for the CLI and the config.
 
@@ -46,6 +46,8 @@ def check_sampler(case: Case, sampler: str, label: str) -> None:
         One of SAMPLERS.
     label : str
         What names the case in the messages ("config case #3 (...)", or the case's own description).
+    sideways_flow_layers : int
+        The flow's layer limit where the contacts slide (`cost.frictional_flows`).
 
     Raises
     ------
@@ -59,7 +61,8 @@ def check_sampler(case: Case, sampler: str, label: str) -> None:
     """
     if sampler == "metropolis" and (problem := metropolis_refusal(case)):
         raise SamplerError(f"{label}: {problem}")
-    cautions = [metropolis_caution(case) if sampler == "metropolis" else None, unmixed_caution(case)]
+    cautions = [metropolis_caution(case) if sampler == "metropolis" else None,
+                unmixed_caution(case, sideways_flow_layers)]
     for caution in filter(None, cautions):
         warnings.warn(f"{label}: {caution}", MixingCaution, stacklevel=1)
 

@@ -35,7 +35,7 @@ import scipy.linalg
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from ..cost import frictional_flows
+from ..cost import SIDEWAYS_FLOW_LAYERS, frictional_flows
 from ..feasibility import Hull, analyse
 from ..forces import ForceSystem
 from .base import SamplerInvariantError
@@ -511,7 +511,8 @@ FRICTION_PATCH_RADIUS = 1  # a grain and its six neighbours: 12 contacts, 24 var
 def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius: int = FRICTION_PATCH_RADIUS,
                              rates: tuple[float, ...] | None = None,
                              with_exchange_modes: bool | None = None,
-                             flow: tuple[float, float] | None = None) -> DirectionSet:
+                             flow: tuple[float, float] | None = None,
+                             sideways_flow_layers: int = SIDEWAYS_FLOW_LAYERS) -> DirectionSet:
     """Directions for the frictional system: around every grain, an orthonormal basis of the
     self-stresses supported on the contacts within `radius` of it (normal and tangential
     parts together, torque balanced), stored as the patch group; the frictionless V and wall
@@ -524,12 +525,12 @@ def frictional_direction_set(hull: Hull, with_global_modes: bool = True, radius:
     over the patches alone (SIDEWAYS_FRAME_SCALES) from mu = tan 30 degrees (`frictional_flow`)
     and none below; under pressure it is the frictionless one: that flow over
     the patches, V and strip modes, with FLOW_RATES' chords. `rates` and `flow` override the
-    defaults."""
+    defaults; `sideways_flow_layers` is the flow's layer limit where the contacts slide."""
     system = hull.system
     if with_exchange_modes is None:
         with_exchange_modes = system.loads.p2 == 0
     if flow is None:
-        flow = frictional_flow(system.loads.p2, system.mu, system.packing.N)
+        flow = frictional_flow(system.loads.p2, system.mu, system.packing.N, sideways_flow_layers)
     if rates is None:
         rates = FRICTION_RATES if with_exchange_modes else (FLOW_RATES if flow[0] > 0 else FRICTION_PRESSURE_RATES)
     pos = np.flatnonzero(hull.positive)
@@ -562,16 +563,16 @@ def _frictional_frame(p2: float, flow: tuple[float, float]) -> tuple[float, ...]
     return FLOW_FRAME_SCALES if p2 > 0 else SIDEWAYS_FRAME_SCALES
 
 
-def frictional_flow(p2: float, mu: float, N: int) -> tuple[float, float]:
+def frictional_flow(p2: float, mu: float, N: int, layers: int = SIDEWAYS_FLOW_LAYERS) -> tuple[float, float]:
     """The frictional set's default billiard flow: the frictionless one (WALL_FLOW) under pressure,
     where it carries the wall mode as without friction (2.2x and 6.2x the worst grain's ESS per CPU
     second at N = 20, mu = 0.3 and 1: benchmarks/records/friction_moves_N20.json), and at p2 = 0
     from mu = tan 30 degrees, where the top row's load split decays along the row as a whole and
     no chord moves it (docs/statistics.md): at every N without sliding, and up to
-    `cost.SIDEWAYS_FLOW_LAYERS` where the contacts slide; none at p2 = 0 below tan 30 degrees,
+    `layers` (`cost.SIDEWAYS_FLOW_LAYERS` by default) where the contacts slide; none at p2 = 0 below tan 30 degrees,
     where the slow mode is the reaction trade, which the exchanges move. The rule is
     `cost.frictional_flows`, which the cost model reads too."""
-    return WALL_FLOW if frictional_flows(p2, mu, N) else NO_FLOW
+    return WALL_FLOW if frictional_flows(p2, mu, N, layers) else NO_FLOW
 
 
 def _normal_tangential_basis(system, pos: np.ndarray) -> sp.csr_matrix:

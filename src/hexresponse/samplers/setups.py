@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..case import Case
+from ..cost import SIDEWAYS_FLOW_LAYERS
 from ..feasibility import Hull, analyse
 from ..io import atomic_file, check_version, reading
 from ..layout import FORMAT_VERSION
@@ -50,7 +51,8 @@ def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup
         moves per direction per sweep by group); flow (the billiard's time per
         sweep and persistence), frame_scales (the length of each kind's rows in its frame),
         with_v_modes, with_local_modes and with_strip_modes (without friction); with friction
-        with_global_modes and with_exchange_modes.
+        with_global_modes and with_exchange_modes, and sideways_flow_layers, the flow's layer
+        limit where the contacts slide (`cost.frictional_flows`; the pipeline's setting).
     shared : Setup, optional
         The setup of another load on the same geometry. It lends its direction set where
         `shares_directions` allows and the same forces can be positive (the V modes are most of
@@ -70,7 +72,9 @@ def prepare(case: Case, sampler: str, options: dict | None = None, shared: Setup
         directions = frictional_direction_set(hull, options.get("with_global_modes", True),
                                               rates=options.get("rates"),
                                               with_exchange_modes=options.get("with_exchange_modes"),
-                                              flow=options.get("flow"))
+                                              flow=options.get("flow"),
+                                              sideways_flow_layers=options.get("sideways_flow_layers",
+                                                                               SIDEWAYS_FLOW_LAYERS))
     elif sampler == "hitandrun":
         directions = direction_set(hull, options.get("with_v_modes", True), options.get("with_local_modes", True),
                                    options.get("with_strip_modes", True), options.get("rates", FLOW_RATES),
