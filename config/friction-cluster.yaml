@@ -1,4 +1,5 @@
-# Friction at N = 40, on top of config/friction.yaml (N = 10 and 20), for a SLURM cluster. Plan
+# Friction at N = 40, on top of config/friction.yaml (N = 10 and 20), and N = 20, mu = 1 at p2 = 0
+# with the billiard flow, for a SLURM cluster. Plan
 # it, then run it (set your account and partition in profiles/slurm first):
 #   snakemake -n --profile profiles/slurm --configfile config/friction.yaml config/friction-cluster.yaml
 #   snakemake --profile profiles/slurm --configfile config/friction.yaml config/friction-cluster.yaml
@@ -14,15 +15,25 @@
 #   against 3 648 without; 40 000 sweeps of about 40 ms cover twice that.
 # - At p2 = 0 below tan 30 degrees the reaction exchanges mix, at N = 20 in 30 000-86 000 sweeps
 #   a chain; 350 000 of about 3.4 ms allow four times that.
-# - At p2 = 0, mu = 1 no move mixes past N = 12 (the config warns): it runs at the quick cap and
-#   is marked NOT CONVERGED. Its hull's smallest interior force falls about 0.4 a layer (1e-8 of
-#   the loads at N = 20).
+# - At p2 = 0, mu = 1 only the billiard flow mixes the load the top row carries sideways, and its
+#   reflections off the sliding contacts grow as e^(N/2) (docs/statistics.md). At N = 40 nothing
+#   mixes it (the config warns): it runs at the quick cap and is marked NOT CONVERGED. Its hull's
+#   smallest interior force falls about 0.4 a layer (1e-8 of the loads at N = 20).
+# - N = 20, mu = 1 at p2 = 0 is listed again: this entry replaces friction.yaml's, whose chords stop
+#   NOT CONVERGED, and runs the flow (sideways_flow_layers: 20). cost.estimate budgets a flowing
+#   sweep at about 39 s there; a 128-sweep pilot (at N = 10 the flow forgets a dispersed start
+#   within tens of sweeps), a 256-sweep floor, and up to 2048 sweeps a chain (max_work: the
+#   engine's work of that many flowing sweeps, 7.4e8 each): by the estimate up to 17 CPU hours a
+#   chain with its pilot, 67 for the case, each chain one job that asks for twice its estimate. How many sweeps it needs at N = 20 is not
+#   measured; where 2048 miss the targets the case says NOT CONVERGED, and the cap is the lever.
 # - At p2 = 0, mu = 1000, if G spreads twice as wide as at N = 20 (it did from N = 10 to 20), 0.01
 #   needs some 400 000 sweeps a chain. The flow over the patches does about 4.5 times the work
 #   of N = 20 a sweep (it did 4.5 times N = 10's at N = 20), 1.8e6 updates, some 15 ms: the cap
 #   allows about 450 000 (some 2 CPU hours each), an extrapolation, so the case may miss its
 #   error target, which its dataset and the findings say.
 cluster_cases:
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1, sideways_flow_layers: 20, burn_in: 128, sweeps: 256, batches: 256,
+     max_sweeps: 2048, max_work: 1.5e+12}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 2.1e+11}

@@ -93,7 +93,8 @@ def test_the_flows_layer_limit_is_an_option_recorded_where_it_decides(tmp_path):
     assert "only up to N = 2 (sideways_flow_layers" in out.stderr
     assert "sideways_flow_layers" in str(xr.open_dataset(path).attrs)
     bad = run("sample", *CASE, *SHORT, "--sideways-flow-layers", "0", "--out", str(tmp_path / "bad.nc"))
-    assert bad.returncode == 2 and "argument --sideways-flow-layers:" in bad.stderr and not (tmp_path / "bad.nc").exists()
+    assert bad.returncode == 2 and "argument --sideways-flow-layers:" in bad.stderr
+    assert not (tmp_path / "bad.nc").exists()
 
 
 def test_a_run_within_its_cpu_limit_runs(tmp_path):

@@ -145,11 +145,18 @@ def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10(
     config = merged(friction, yaml.safe_load((ROOT / "config" / "friction-cluster.yaml").read_text()))
     with pytest.warns(MixingCaution, match="billiard flow runs only up to N = 12"):
         runs = runs_from_config(config)
-        before = {r.name for r in runs_from_config(friction, feasibility=False)}
+        order = [r.name for r in runs_from_config(friction, feasibility=False)]
+        before = set(order)
     added = [r for r in runs if r.name not in before]
     assert {(r.case.N, r.case.p2, r.case.mu) for r in added} == {(40, p2, mu) for p2 in (0.0, 1.0)
                                                                   for mu in (0.1, 0.3, 0.5, 1, 1000)}
     by_name = {r.name: r for r in runs}
+    # N = 20, mu = 1 at p2 = 0 keeps its place in the grid, with the flow and a cluster's cap
+    from hexresponse.cost import flows
+    sliding = [r for r in runs if (r.case.N, r.case.p2, r.case.mu) == (20, 0.0, 1.0)]
+    assert len(sliding) == 1 and sliding[0].sideways_flow_layers == 20 and sliding[0].max_work == 1.5e12
+    assert flows(sliding[0].case, sliding[0].sampler, sliding[0].sideways_flow_layers)
+    assert [r.name for r in runs][:len(before)] == order
     fig10 = figure_groups(runs, config["figures"])["fig10"]
     at_40 = sorted((by_name[n].case.p2, by_name[n].case.mu) for n in fig10 if by_name[n].case.N == 40)
     assert at_40 == sorted((p2, mu) for p2 in (0.0, 1.0) for mu in (0, 0.1, 0.3, 0.5, 1, 1000))
