@@ -14,8 +14,9 @@
 # and the flow runs up to N = 12: at N = 10 it forgets a dispersed start within tens of sweeps, so
 # a 128-sweep pilot does. Four chains of 1568 sweeps gave the worst grain an ESS of 1366 and a G
 # error of 0.0008 (record grid_friction), so it runs the 1024-sweep floor, and may plan up to 4096
-# (within the quick cap: 7 400 sweeps of 1.3e6 updates); at N = 20 no move mixes it, and it stops
-# at the cap, marked NOT CONVERGED.
+# (within the quick cap: 7 400 sweeps of 1.3e6 updates); at N = 20 the flow is past this machine
+# (sideways_flow_layers, 12 by default), the chords do not mix it, and it stops at the cap, marked
+# NOT CONVERGED; config/friction-cluster.yaml runs the flow there.
 # At mu = 1000 nothing slides, and the flow is cheap at every N; at N = 10 the worst G error took
 # 106 800 sweeps a chain of 0.7 ms in the grid (0.0094, at the quick cap of 107 000 sweeps of
 # 9.0e4 updates; record grid_friction), so that case gets a cap of 167 000.
