@@ -9,7 +9,7 @@ import signal
 import sys
 
 from .case import Case, CaseError, one_line_warnings
-from .cost import TooLargeCase, check_budget, estimate, layer_limited
+from .cost import TooLargeCase, check_budget, estimate, layer_setting
 from .exact import TooLargeForExact
 from .feasibility import InfeasibleCase, check_feasible
 from .grid import sampling_defaults
@@ -157,8 +157,8 @@ def main(argv=None) -> int:
         check_budget(estimate(case, sampler, getattr(args, "chains", 1), args.batches, args.sweeps + burn_in,
                               sideways_flow_layers=layers),
                      cpu_hours=args.max_cpu_hours, cpu_source="--max-cpu-hours")
-        limited = layer_limited(case)   # then the layer limit is a setting of the result
-        options = {"sideways_flow_layers": layers} if limited else None
+        setting = layer_setting(case, layers)   # the layer limit, where it is a setting of the result
+        options = setting or None
         targets = [case.unloaded()] if getattr(args, "unloaded", False) else [case]
         if args.command == "response" and case.p2 > 0:
             targets.append(case.unloaded())
@@ -172,8 +172,7 @@ def main(argv=None) -> int:
         runs = [[sample_chain(t, sampler, args.sweeps, burn_in, args.batches, args.seed, c, args.quiet,
                               options=options) for c in range(args.chains)] for t in targets]
         config = {"sampler": sampler, "sweeps": args.sweeps, "burn_in": burn_in, "batches": args.batches,
-                  "chains": args.chains, "seed": args.seed, **case.as_dict(),
-                  **({"sideways_flow_layers": layers} if limited else {})}
+                  "chains": args.chains, "seed": args.seed, **case.as_dict(), **setting}
         ds = merge_chains(case, runs[0], runs[1] if len(runs) > 1 else None, config=config)
         write_atomic(ds, args.out)
         return 0

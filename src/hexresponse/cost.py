@@ -114,6 +114,13 @@ def layer_limited(case: Case) -> bool:
     return carries_load_sideways(case.mu, case.p2) and slides(case.mu)
 
 
+def layer_setting(case: Case, layers: int) -> dict:
+    """The flow's layer limit as a setting of `case`'s result, {"sideways_flow_layers": layers},
+    where it decides whether the chains flow (`layer_limited`), else empty: what a job's
+    parameters, `samplers.prepare`'s options and a dataset's provenance hold."""
+    return {"sideways_flow_layers": layers} if layer_limited(case) else {}
+
+
 def frictional_flows(p2: float, mu: float, N: int, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
     """Whether frictional hit-and-run flows: under pressure; and at p2 = 0 where the light cone
     breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at

@@ -27,7 +27,7 @@ from .cost import (
     TooLargeCase,
     check_budget,
     estimate,
-    layer_limited,
+    layer_setting,
 )
 from .feasibility import InfeasibleCase, check_feasible
 from .layout import FORMAT_VERSION, Layout
@@ -114,17 +114,14 @@ class ChainSpec:
     def params(self) -> dict:
         """The chain's settings as a plain dict (snakemake reruns a rule whose params change): the
         file format's version is one, so a new version resamples. The flow's layer limit is one
-        only where it decides whether the chains flow (`cost.layer_limited`), so that changing it
+        only where it decides whether the chains flow (`cost.layer_setting`), so that changing it
         reruns those cases alone."""
-        p = {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
-             "seed": self.seed, "format_version": FORMAT_VERSION}
-        if layer_limited(self.case):
-            p["sideways_flow_layers"] = self.sideways_flow_layers
-        return p
+        return {**self.case.as_dict(), "sampler": self.sampler, "burn_in": self.burn_in, "batches": self.batches,
+                "seed": self.seed, "format_version": FORMAT_VERSION, **self.prepare_options()}
 
     def prepare_options(self) -> dict:
-        """What `samplers.prepare` takes from the settings: the flow's layer limit."""
-        return {"sideways_flow_layers": self.sideways_flow_layers} if layer_limited(self.case) else {}
+        """What `samplers.prepare` takes from the settings: the flow's layer limit, where it decides."""
+        return layer_setting(self.case, self.sideways_flow_layers)
 
     @classmethod
     def from_params(cls, p: dict) -> ChainSpec:
