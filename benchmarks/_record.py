@@ -34,8 +34,9 @@ def machine() -> dict:
 
 def commit() -> str:
     out = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
-    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no"],
-                           capture_output=True, text=True).stdout.strip()
+    # the records themselves are not the code measured: one run's record must not mark the next dirty
+    dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain", "--untracked-files=no", "--",
+                            ".", ":!benchmarks/records"], capture_output=True, text=True).stdout.strip()
     return out.stdout.strip() + ("+dirty" if dirty else "") if out.returncode == 0 else "unknown"
 
 
