@@ -4,7 +4,7 @@ import pytest
 import scipy.sparse as sp
 
 from hexresponse.case import Case
-from hexresponse.cost import SIDEWAYS_FLOW_LAYERS, frictional_flows
+from hexresponse.cost import SIDEWAYS_FLOW_LAYERS, SIDEWAYS_FLOW_TIME, frictional_flows
 from hexresponse.exact import exact_response
 from hexresponse.feasibility import (
     _hinged_rows,
@@ -19,7 +19,7 @@ from hexresponse.feasibility import (
 )
 from hexresponse.forces import ForceSystem, FrictionalForceSystem
 from hexresponse.samplers import prepare, run_chain
-from hexresponse.samplers.directions import SIDEWAYS_FRAME_SCALES
+from hexresponse.samplers.directions import SIDEWAYS_FRAME_SCALES, WALL_FLOW
 from hexresponse.statistics import summarise
 
 
@@ -202,11 +202,13 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
             assert d.frame_scales == SIDEWAYS_FRAME_SCALES and d.n_v > 0 and d.n_strip > 0
             assert (d.frame_row_scale()[d.n_wheels + d.n_patch:] == 0).all()
             assert (d.groups()[1][2:4] > 0).all()
-    # past SIDEWAYS_FLOW_LAYERS the flow's reflections (~e^(N/2)) cost more than a machine has
+    # past SIDEWAYS_FLOW_LAYERS the flow's reflections (faster than e^(N/2)) cost more than a laptop has
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
     # without sliding (from mu = 3) they stay flat in N, and it runs at every N
     assert frictional_flows(0.0, 3.0, 80) and frictional_flows(0.0, 1000.0, 80)
     assert frictional_flows(1.0, 1.0, 80)
+    # the cost model budgets the sliding flow over the flow's own time per sweep
+    assert SIDEWAYS_FLOW_TIME == WALL_FLOW[0]
 
 
 def test_the_flows_layer_limit_is_a_setting_that_reaches_the_setup_the_budget_and_the_caution(tmp_path):

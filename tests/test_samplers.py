@@ -554,12 +554,13 @@ def test_hitandrun_mixes_the_apex_at_p2_zero(wall):
 
 
 @pytest.mark.parametrize("N,p2,wall,mu", [(10, 0.0, "piston", 0.0), (16, 0.0, "rigid", 0.0), (10, 1.0, "rigid", 0.0),
-                                         (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0), (8, 0.0, "rigid", 3.0),
+                                         (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0), (10, 0.0, "rigid", 1.0),
+                                         (8, 0.0, "rigid", 3.0),
                                          (8, 0.0, "rigid", 1000.0)])
 def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall, mu):
     """`max_work` caps chains by the engine's work estimate, so the flow's expected reflections
-    (`billiard.reflection_rate`: constant under pressure, ~N at p2 = 0, ~e^(N/2) there with
-    friction above tan 30 degrees where the contacts slide, constant without sliding) must follow
+    (`billiard.reflection_rate`: constant under pressure, ~N at p2 = 0, faster than e^(N/2) there
+    with friction above tan 30 degrees where the contacts slide, constant without sliding) must follow
     what a chain does, within a factor 2 either way."""
     from hexresponse.samplers import prepare
     from hexresponse.samplers.billiard import reflection_rate

@@ -78,21 +78,29 @@ LP_HULL_SETUP_SECONDS = (0.0, 1.2e-2, 3.3)
 # often (rounded up from N = 20 under pressure: benchmarks/records/friction_moves_N20.json)
 FRICTION_FLOW_FACTOR = 4.0
 # At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
-# flow reflects off those small forces ever more often: e^(N/2) per contact per unit time
-# (`billiard.reflection_rate`; benchmarks/records/sideways_reflections.json, 4 <= N <= 14). The
-# flow runs up to this many layers. Over the patches alone (`directions.SIDEWAYS_FRAME_SCALES`) a
-# sweep takes 17 ms at N = 10, mu = 1 (record flow_frame_N10_mu1); the budget is 1.5 times that,
-# scaled by the reflections and by the growth of a dense frame's Gram column (~N^3.4 in all), which
-# the patches' sparse one does not have: an upper bound past N = 10.
+# flow reflects off those small forces ever more often where they slide: e^(a + b N + c N^2) per
+# force per unit flow time (`sliding_reflection_rate`), fitted to 13.8 at N = 4 to 202 727 at
+# N = 20, within 6% at every even N between (mu = 1, record sideways_reflections). The exponent's
+# slope grows from 0.47 a layer at N = 4 to 0.73 at N = 20, so a plain e^(b N) fitted on small N
+# falls short at large N. The flow runs up to SIDEWAYS_FLOW_LAYERS layers.
+SLIDING_REFLECTIONS = (0.83, 0.411, 0.0079)
 SIDEWAYS_FLOW_LAYERS = 12
-SIDEWAYS_FLOW_SWEEP_SECONDS_N10 = 0.025
+# A sliding flow's sweep is its reflections, each a Gram column and a block-minimum search over the
+# patches' sparse frame: 0.32-0.37 us per reflection from N = 14 to 20, chords included (record
+# sideways_reflections); budgeted at SECONDS_PER_SLIDING_REFLECTION over FORCES_PER_GRAIN forces a
+# grain (5.0 at N = 4 to 5.8 at N = 20: two cone edges of about three contacts a grain), with
+# SIDEWAYS_FLOW_TIME the flow's time per sweep (`directions.WALL_FLOW`; a test ties the two).
+SECONDS_PER_SLIDING_REFLECTION = 5.0e-7
+FORCES_PER_GRAIN = 6.0
+SIDEWAYS_FLOW_TIME = 0.1
 # Without sliding (mu >= NO_SLIDING_MU) no contact of the tail reaches its cone's edge, and the flow
-# reflects ~1.5-2.5 times per force per unit time at every N (mu = 3 to 1000, N = 4 to 14), so it
+# reflects ~1-2.2 times per force per unit time at every N (mu = 3 to 1000, N = 4 to 16), so it
 # runs at every N; its sweep is budgeted at NO_SLIDING_FLOW_FACTOR times the frictionless flow's
 # under pressure, over the chords' budget: 2.4 and 5.0 ms a sweep at N = 10 and 20, where the
 # patches' flow and the chords take 0.70 and 3.4 ms at mu = 1000 (records flow_frame_N10_mu1000
-# and flow_frame_N20_mu1000). Between mu = 1.5 and 2 the rate still grows with N, more slowly than
-# e^(N/2), and the sliding law holds there as a budget (record sideways_reflections).
+# and flow_frame_N20_mu1000). At mu = 1.5 and 2 the rate still grows with N, far more slowly
+# (from 8.7 to 99 and from 3.3 to 6.5 between N = 4 and 16, against 14 to 12 751 at mu = 1), and
+# the sliding law holds there as a budget (record sideways_reflections).
 NO_SLIDING_MU = 3.0
 NO_SLIDING_FLOW_FACTOR = 1.0
 # CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
@@ -104,8 +112,27 @@ WORK_SECONDS = {"metropolis": 2.0e-7, "hitandrun": 3.0e-8}
 
 def slides(mu: float) -> bool:
     """Whether the contacts of the sideways tail reach their cone's edge (mu < NO_SLIDING_MU), where
-    the flow's reflections grow as e^(N/2); above, they stay flat in N."""
+    the flow's reflections grow faster than e^(N/2) (`sliding_reflection_rate`); above, they stay
+    flat in N."""
     return mu < NO_SLIDING_MU
+
+
+def sliding_reflection_rate(N: int) -> float:
+    """Reflections per force per unit flow time of the billiard flow at p2 = 0 where the contacts
+    of the sideways tail slide (`slides`, above tan 30 degrees), for N layers at P = 2N + 1: they
+    sit at their cone's edge, ever smaller down the tail (SLIDING_REFLECTIONS, measured at mu = 1;
+    between mu = 1.5 and 2 the rate grows more slowly, and this is its budget there).
+    `samplers.billiard.reflection_rate` takes it for the engine's work."""
+    a, b, c = SLIDING_REFLECTIONS
+    return math.exp(a + b * N + c * N * N)
+
+
+def sliding_flow_sweep_seconds(N: int) -> float:
+    """The budgeted CPU seconds of one sweep's sliding flow at P = 2N + 1 (`sliding_reflection_rate`):
+    its reflections over FORCES_PER_GRAIN forces a grain for SIDEWAYS_FLOW_TIME, each
+    SECONDS_PER_SLIDING_REFLECTION."""
+    forces = FORCES_PER_GRAIN * n_grains(N, 2 * N + 1)
+    return SECONDS_PER_SLIDING_REFLECTION * sliding_reflection_rate(N) * forces * SIDEWAYS_FLOW_TIME
 
 
 def layer_limited(case: Case) -> bool:
@@ -141,9 +168,10 @@ def unmixed_caution(case: Case, layers: int = SIDEWAYS_FLOW_LAYERS) -> str | Non
     if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N, layers):
         return None
     return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
-            f"only up to N = {layers} (sideways_flow_layers; its reflections off the sliding contacts grow as "
-            "e^(N/2)), and the chords alone do not mix the load the top row carries sideways: expect its chains "
-            "to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
+            f"only up to N = {layers} (sideways_flow_layers; its reflections off the sliding contacts grow faster "
+            f"than e^(N/2): a flowing sweep is budgeted at {sliding_flow_sweep_seconds(case.N):.3g} CPU s at "
+            f"N = {case.N}), and the chords alone do not mix the load the top row carries sideways: expect its "
+            "chains to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
 
 
 def flows(case: Case, sampler: str, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
@@ -236,8 +264,8 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
     if flowing:
         if carries_load_sideways(case.mu, case.p2):   # flowing there means above tan 30 degrees
-            flow_seconds = (SIDEWAYS_FLOW_SWEEP_SECONDS_N10 * math.exp((N - 10) / 2) * (N / 10) ** 3.4
-                            if slides(case.mu) else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))
+            flow_seconds = (sliding_flow_sweep_seconds(N) if slides(case.mu)
+                            else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))
         else:
             if gram_mb(case) <= GRAM_LIMIT_MB:
                 flow = GRAM_FLOW_SWEEP_SECONDS if case.p2 > 0 else GRAM_FLOW_SWEEP_SECONDS_P2_ZERO

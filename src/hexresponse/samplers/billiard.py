@@ -42,14 +42,13 @@ gain (docs/performance.md, "Billiard flow").
 """
 from __future__ import annotations
 
-import math
 from typing import NamedTuple
 
 import numba
 import numpy as np
 import scipy.sparse as sp
 
-from ..cost import slides
+from ..cost import slides, sliding_reflection_rate
 
 # Reflections per contact per unit flow time under pressure with the default frame, the same at
 # every N (its forces are ~p). At p2 = 0 the forces of the load's cone are ~F/N, so the same flow
@@ -60,13 +59,11 @@ from ..cost import slides
 REFLECTIONS_PER_CONTACT = 0.45
 REFLECTIONS_PER_CONTACT_PER_LAYER = 0.43   # at p2 = 0
 # With friction at p2 = 0 above tan 30 degrees the load row 0 carries sideways decays along it,
-# and the flow reflects off its small forces: SIDEWAYS_REFLECTIONS x e^(N/2) per contact per unit
-# time (14, 39, 108, 313 and 1026 measured at N = 4 to 12 against 15, 42, 113, 307 and 835;
-# benchmarks/records/sideways_reflections.json).
-SIDEWAYS_REFLECTIONS = 2.07
-# Without sliding (`cost.slides`) no contact sits at its cone's edge: flat in N from N = 4 to 14,
-# 2.4-2.5 at mu = 3 and 1.4-1.6 at mu = 1000 (benchmarks/records/sideways_reflections.json, like
-# the line above); the estimate lies between them.
+# and where its contacts slide the flow reflects off its small forces ever more often
+# (`cost.sliding_reflection_rate`, which the cost model's budget shares).
+# Without sliding (`cost.slides`) no contact sits at its cone's edge: flat in N from N = 4 to 16,
+# 1.8-2.2 at mu = 3 and 1.0-1.4 from mu = 10 (benchmarks/records/sideways_reflections.json); the
+# estimate is about the largest.
 NO_SLIDING_REFLECTIONS = 2.0
 SCAN_COST = 0.3
 # With the frame's Gram matrix (`gram`) a reflection instead updates each force of G's column at
@@ -130,13 +127,14 @@ def width_scale(chords: np.ndarray, width: float) -> np.ndarray:
 def reflection_rate(p2: float, N: int, mu: float = 0.0) -> float:
     """Reflections per contact per unit flow time expected for a packing of N layers: constant
     under pressure, growing as N at p2 = 0 without friction, and with friction (where it flows
-    there, above tan 30 degrees) as e^(N/2) while the tail's contacts slide, constant without
-    sliding (the comments at REFLECTIONS_PER_CONTACT, SIDEWAYS_REFLECTIONS and NO_SLIDING_REFLECTIONS)."""
+    there, above tan 30 degrees) faster than e^(N/2) while the tail's contacts slide
+    (`cost.sliding_reflection_rate`), constant without sliding (the comments at
+    REFLECTIONS_PER_CONTACT and NO_SLIDING_REFLECTIONS)."""
     if p2 > 0:
         return REFLECTIONS_PER_CONTACT
     if not mu:
         return REFLECTIONS_PER_CONTACT_PER_LAYER * N
-    return SIDEWAYS_REFLECTIONS * math.exp(N / 2) if slides(mu) else NO_SLIDING_REFLECTIONS
+    return sliding_reflection_rate(N) if slides(mu) else NO_SLIDING_REFLECTIONS
 
 
 def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT, gram: Gram | None = None) -> int:
