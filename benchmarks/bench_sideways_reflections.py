@@ -6,11 +6,11 @@ Run by hand:  .venv/bin/python benchmarks/bench_sideways_reflections.py [--N 4 6
 The load that row 0 carries sideways decays along the row, and the billiard flow reflects off
 those small forces. For each N (p1 = 2, F = 1, the rigid wall) one chain of the default set
 (the exchanges and the flow) runs `sweeps` sweeps after as many of burn-in from a dispersed
-start, or more where the pipeline flows and `cost.estimate` puts them under `min_seconds` (so
-that a chain's fixed cost, its first call and, at mu = 1000, its pull-backs onto A f = b, stays
-small), and the record gives, per mu, the reflections per sweep, per contact (reduced variable)
-per unit flow time beside `billiard.reflection_rate`, and the CPU seconds per sweep beside
-`cost.estimate`'s budget: what `cost.SIDEWAYS_FLOW_LAYERS` and the two coefficients rest on.
+start, or more where `cost.estimate` puts them under `min_seconds` (so that a chain's fixed
+cost, its first call and, at mu = 1000, its pull-backs onto A f = b, stays small), and the
+record gives, per mu, the reflections per sweep, per contact (reduced variable) per unit flow
+time beside `billiard.reflection_rate`, and the CPU seconds per sweep beside `cost.estimate`'s
+budget with the flow on: what `cost.sliding_reflection_rate` and the sweep's budget rest on.
 The flow runs here past SIDEWAYS_FLOW_LAYERS, where the pipeline would not run it. With --add
 the record keeps its rows of other (mu, N).
 """
@@ -24,7 +24,7 @@ import time
 from _record import with_recorded_rows, write_record
 
 from hexresponse.case import Case
-from hexresponse.cost import estimate, flows
+from hexresponse.cost import estimate
 from hexresponse.samplers import directions, dispersed_start, prepare, run_chain
 from hexresponse.samplers.billiard import reflection_rate
 
@@ -45,11 +45,9 @@ def main() -> int:
     for mu, N in ((mu, N) for mu in args.mu for N in args.N):
         case = Case.build(N, 2.0, 0.0, 1.0, mu=mu)
         setup = prepare(case, "hitandrun", flowing)
-        budget = estimate(case, "hitandrun", 1, 1, 1).sweep_seconds
-        # past SIDEWAYS_FLOW_LAYERS the budget is the chords' alone, which would ask for hours
-        sweeps = args.sweeps
-        if flows(case, "hitandrun"):
-            sweeps = max(sweeps, math.ceil(args.min_seconds / (2 * budget)))
+        # the budget with the flow on, as here, past SIDEWAYS_FLOW_LAYERS too
+        budget = estimate(case, "hitandrun", 1, 1, 1, sideways_flow_layers=N).sweep_seconds
+        sweeps = max(args.sweeps, math.ceil(args.min_seconds / (2 * budget)))
         cpu0 = time.process_time()
         result = run_chain(case, "hitandrun", sweeps, sweeps, sweeps, 1, 0,
                            start=dispersed_start(case, setup.hull, 1, 0), setup=setup)
@@ -67,9 +65,8 @@ def main() -> int:
                                           "per force per unit time", "reflection_rate", "CPU s per sweep",
                                           "cost.estimate s per sweep"],
                  table, "The frictional flow at p2 = 0 (p1 = 2, F = 1, rigid wall): one chain per N "
-                 "from a dispersed start, its sweeps half burn-in; the model "
-                 "columns are billiard.reflection_rate and cost.estimate's budget, which is its estimate where the "
-                 "pipeline flows (N <= cost.SIDEWAYS_FLOW_LAYERS) and the chords' alone past it")
+                 "from a dispersed start, its sweeps half burn-in, the flow on past cost.SIDEWAYS_FLOW_LAYERS too; "
+                 "the model columns are billiard.reflection_rate and cost.estimate's budget with the flow on")
     return 0
 
 
