@@ -288,3 +288,17 @@ def test_a_job_with_a_damaged_input_exits_with_that_message(chain_files, tmp_pat
             read_dataset(path)
     assert str(path) in str(err.value) and str(err.value).startswith("error: ")
     assert "delete it and rerun" in log.read_text()
+
+
+def test_a_sliding_flow_past_what_a_float_holds_is_costed_inf_and_refused():
+    """The sliding flow's reflections grow as e^(a + b N + c N^2) (`cost.sliding_reflection_rate`),
+    past a float from N ~ 270: the caution and the budget then say inf, never an OverflowError,
+    and a CPU limit refuses such a case in one line."""
+    from hexresponse.cost import TooLargeCase, check_budget, estimate, unmixed_caution
+    case = Case.build(400, 2.0, 0.0, 1.0, mu=1.0)
+    assert "budgeted at inf CPU s at N = 400" in unmixed_caution(case)
+    cost = estimate(case, "hitandrun", 4, 256, 100, sideways_flow_layers=400)
+    assert math.isinf(cost.sweep_seconds) and math.isinf(cost.cpu_hours)
+    with pytest.raises(TooLargeCase) as err:
+        check_budget(cost, memory_mb=math.inf, cpu_hours=1e6)
+    assert "may need inf CPU hours" in str(err.value) and "\n" not in str(err.value)

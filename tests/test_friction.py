@@ -202,7 +202,7 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
             assert d.frame_scales == SIDEWAYS_FRAME_SCALES and d.n_v > 0 and d.n_strip > 0
             assert (d.frame_row_scale()[d.n_wheels + d.n_patch:] == 0).all()
             assert (d.groups()[1][2:4] > 0).all()
-    # past SIDEWAYS_FLOW_LAYERS the flow's reflections (faster than e^(N/2)) cost more than a laptop has
+    # past SIDEWAYS_FLOW_LAYERS the flow's reflections cost more than the quick preset's cap allows
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
     # without sliding (from mu = 3) they stay flat in N, and it runs at every N
     assert frictional_flows(0.0, 3.0, 80) and frictional_flows(0.0, 1000.0, 80)

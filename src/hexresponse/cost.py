@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 from dataclasses import dataclass
 
 from .case import Case
@@ -82,8 +83,14 @@ FRICTION_FLOW_FACTOR = 4.0
 # force per unit flow time (`sliding_reflection_rate`), fitted to 13.8 at N = 4 to 202 727 at
 # N = 20, within 6% at every even N between (mu = 1, record sideways_reflections). The exponent's
 # slope grows from 0.47 a layer at N = 4 to 0.73 at N = 20, so a plain e^(b N) fitted on small N
-# falls short at large N. The flow runs up to SIDEWAYS_FLOW_LAYERS layers.
+# falls short at large N.
 SLIDING_REFLECTIONS = (0.83, 0.411, 0.0079)
+LARGEST_EXPONENT = math.log(sys.float_info.max)
+# The flow runs up to SIDEWAYS_FLOW_LAYERS layers: the largest N whose flowing chains can reach
+# the quick preset's targets within its work cap. Four chains of 1024 sweeps give a bulk ESS of
+# 278, 254 and 201 at N = 10, 12 and 14 (records flow_frame_N*_mu1), so ESS 400 takes about 1600
+# sweeps a chain; a sweep is 5.8e6 of the engine's work at N = 12 and 2.7e7 at N = 14, and the
+# cap of 9.6e9 allows 1657 and 357.
 SIDEWAYS_FLOW_LAYERS = 12
 # A sliding flow's sweep is its reflections, each a Gram column and a block-minimum search over the
 # patches' sparse frame: 0.32-0.37 us per reflection from N = 14 to 20, chords included (record
@@ -122,9 +129,11 @@ def sliding_reflection_rate(N: int) -> float:
     of the sideways tail slide (`slides`, above tan 30 degrees), for N layers at P = 2N + 1: they
     sit at their cone's edge, ever smaller down the tail (SLIDING_REFLECTIONS, measured at mu = 1;
     between mu = 1.5 and 2 the rate grows more slowly, and this is its budget there).
-    `samplers.billiard.reflection_rate` takes it for the engine's work."""
+    `samplers.billiard.reflection_rate` takes it for the engine's work. Past N ~ 270 it exceeds
+    what a float holds, and is inf (so is any budget from it)."""
     a, b, c = SLIDING_REFLECTIONS
-    return math.exp(a + b * N + c * N * N)
+    exponent = a + b * N + c * N * N
+    return math.exp(exponent) if exponent < LARGEST_EXPONENT else math.inf
 
 
 def sliding_flow_sweep_seconds(N: int) -> float:
@@ -153,8 +162,8 @@ def frictional_flows(p2: float, mu: float, N: int, layers: int = SIDEWAYS_FLOW_L
     breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at
     every N without sliding (`slides`) and up to `layers` with it (the config's
     sampling.sideways_flow_layers, by default SIDEWAYS_FLOW_LAYERS, past which the reflections off
-    the sliding contacts cost more than a laptop has; `samplers.directions.frictional_flow` takes
-    its flow from this; docs/performance.md, friction)."""
+    the sliding contacts cost more than the quick preset's work cap allows;
+    `samplers.directions.frictional_flow` takes its flow from this; docs/performance.md, friction)."""
     return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= layers))
 
 
@@ -201,6 +210,12 @@ def machine_memory_mb() -> float:
         return float("inf")
 
 
+def hours_text(hours: float) -> str:
+    """CPU hours as a message gives them: with thousands separators, and past a million in
+    powers of ten (a sliding flow at large N asks for some 1e174)."""
+    return f"{hours:,.1f}" if hours < 1e6 else f"{hours:.3g}"
+
+
 @dataclass(frozen=True)
 class CostEstimate:
     """The budget of one packing: memory of its largest job, and CPU time."""
@@ -226,7 +241,7 @@ class CostEstimate:
     def describe(self) -> str:
         return (f"peak memory {self.peak_mb:,.0f} MB (setup {self.setup_mb:,.0f}, chain {self.chain_mb:,.0f}, "
                 f"merge {self.merge_mb:,.0f}), setup {self.setup_seconds:,.0f} s, {1e3 * self.sweep_seconds:.3g} ms "
-                f"per sweep, up to {self.cpu_hours:,.1f} CPU hours")
+                f"per sweep, up to {hours_text(self.cpu_hours)} CPU hours")
 
 
 def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain: int,
@@ -332,6 +347,6 @@ def check_budget(cost: CostEstimate, memory_mb: float | None = None, cpu_hours: 
                            f"{cost.peak_mb:,.0f} MB, above the limit of {memory_mb:,.0f} MB ({memory_source}); "
                            f"estimate: {cost.describe()}", cost, memory_mb)
     if cpu_hours is not None and cost.cpu_hours > cpu_hours:
-        raise TooLargeCase(f"{label} may need {cost.cpu_hours:,.1f} CPU hours, above {cpu_source} = {cpu_hours:g}; "
-                           f"estimate: {cost.describe()}", cost, cpu_hours)
+        raise TooLargeCase(f"{label} may need {hours_text(cost.cpu_hours)} CPU hours, above {cpu_source} = "
+                           f"{cpu_hours:g}; estimate: {cost.describe()}", cost, cpu_hours)
     return cost

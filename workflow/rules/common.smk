@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from hexresponse.case import one_line_warnings
-from hexresponse.cost import pilots_apart, setup_job_seconds
+from hexresponse.cost import hours_text, pilots_apart, setup_job_seconds
 from hexresponse.figure_registry import FORMATS, figure_groups, wanted, width_check_cases
 from hexresponse.grid import ConfigError, all_chain_runs, pilots_apart_seconds, runs_from_config
 from hexresponse.layout import Layout
@@ -92,7 +92,7 @@ def figure_files():
 COSTS = {name: run.cost() for name, run in CHAIN_RUNS.items()}
 # the grid's budget, before anything runs: every packing's setup and chains at their caps
 print(f"grid: {len(CHAIN_RUNS)} packings, {sum(r.chains for r in CHAIN_RUNS.values())} chains; budget at most "
-      f"{sum(c.cpu_hours for c in COSTS.values()):,.1f} CPU-hours, largest job "
+      f"{hours_text(sum(c.cpu_hours for c in COSTS.values()))} CPU-hours, largest job "
       f"{max(c.peak_mb for c in COSTS.values()):,.0f} MB (hexresponse.cost)", file=sys.stderr)
 
 
