@@ -90,7 +90,7 @@ def test_the_flows_layer_limit_is_an_option_recorded_where_it_decides(tmp_path):
     out = run("response", *CASE, "--mu", "1", *SHORT, "--chains", "2", "--quiet", "--sideways-flow-layers", "2",
               "--out", str(path))
     assert out.returncode == 0, out.stderr
-    assert "only up to N = 2 (sideways_flow_layers" in out.stderr
+    assert "no more than at N = 2, mu = 1 (sideways_flow_layers" in out.stderr
     assert "sideways_flow_layers" in str(xr.open_dataset(path).attrs)
     bad = run("sample", *CASE, *SHORT, "--sideways-flow-layers", "0", "--out", str(tmp_path / "bad.nc"))
     assert bad.returncode == 2 and "argument --sideways-flow-layers:" in bad.stderr
@@ -128,7 +128,7 @@ def test_the_cli_warns_where_no_move_mixes_a_frictional_case(tmp_path):
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 2 and "Traceback" not in out.stderr
     assert lines[0].startswith("MixingCaution: case N=13, P=27, p1=2, p2=0, F=1, right_wall=rigid, mu=1: ")
-    assert "billiard flow runs only up to N = 12" in lines[0]
+    assert "billiard flow runs only where a sweep costs no more than at N = 12, mu = 1" in lines[0]
     assert lines[1].startswith("error: case N=13") and "too large for this machine" in lines[1]
     # below the flow's reach the same case flows, and nothing is said
     out = run("response", "--N", "12", "--p1", "2", "--p2", "0", "--F", "1", "--mu", "1", "--chains", "10000000",

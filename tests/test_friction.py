@@ -204,6 +204,8 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
             assert (d.groups()[1][2:4] > 0).all()
     # past SIDEWAYS_FLOW_LAYERS the flow's reflections cost more than the quick preset's cap allows
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
+    # where the contacts reflect less (mu = 1.5, 2) it runs further, at no more cost a sweep
+    assert frictional_flows(0.0, 1.5, 20) and not frictional_flows(0.0, 1.5, 24) and frictional_flows(0.0, 2.0, 40)
     # without sliding (from mu = 3) they stay flat in N, and it runs at every N
     assert frictional_flows(0.0, 3.0, 80) and frictional_flows(0.0, 1000.0, 80)
     assert frictional_flows(1.0, 1.0, 80)
@@ -233,7 +235,7 @@ def test_the_flows_layer_limit_is_a_setting_that_reaches_the_setup_the_budget_an
         flow = load_setup(sliding, tmp_path / f"setup{layers}.npz").directions.flow
         assert (flow[0] > 0) == (layers >= 4)
     assert runs[4].cost().sweep_seconds > runs[3].cost().sweep_seconds
-    with pytest.warns(MixingCaution, match="runs only up to N = 3 \\(sideways_flow_layers"):
+    with pytest.warns(MixingCaution, match="no more than at N = 3, mu = 1 \\(sideways_flow_layers"):
         check_sampler(sliding, "hitandrun", "case", 3)
     with warnings.catch_warnings():
         warnings.simplefilter("error")

@@ -143,7 +143,7 @@ def test_friction_cases_are_fig9s_alone_and_fig9_is_drawn_only_where_configured(
 def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10():
     friction = merged(PAPER, yaml.safe_load((ROOT / "config" / "friction.yaml").read_text()))
     config = merged(friction, yaml.safe_load((ROOT / "config" / "friction-cluster.yaml").read_text()))
-    with pytest.warns(MixingCaution, match="billiard flow runs only up to N = 12"):
+    with pytest.warns(MixingCaution, match="costs no more than at N = 12, mu = 1"):
         runs = runs_from_config(config)
         order = [r.name for r in runs_from_config(friction, feasibility=False)]
         before = set(order)
@@ -154,7 +154,7 @@ def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10(
     # N = 20, mu = 1 at p2 = 0 keeps its place in the grid, with the flow and a cluster's cap
     from hexresponse.cost import flows
     sliding = [r for r in runs if (r.case.N, r.case.p2, r.case.mu) == (20, 0.0, 1.0)]
-    assert len(sliding) == 1 and sliding[0].sideways_flow_layers == 20 and sliding[0].max_work == 1.5e12
+    assert len(sliding) == 1 and sliding[0].sideways_flow_layers == 20 and sliding[0].max_work == 6.7e12
     assert flows(sliding[0].case, sliding[0].sampler, sliding[0].sideways_flow_layers)
     assert [r.name for r in runs][:len(before)] == order
     fig10 = figure_groups(runs, config["figures"])["fig10"]
@@ -175,7 +175,7 @@ def test_a_cluster_entry_replaces_an_earlier_entrys_settings_for_its_case():
     case = {"N": 4, "p1": 2, "p2": 0, "F": 1, "mu": 1}
     c["extra_cases"] = [{**case, "max_work": 1e8}, {"N": 3, "p1": 2, "p2": 0, "F": 1, "mu": 0.3}]
     c["cluster_cases"] = [{**case, "sideways_flow_layers": 3, "max_work": 1e9}]
-    with pytest.warns(MixingCaution, match="only up to N = 3"):
+    with pytest.warns(MixingCaution, match="no more than at N = 3, mu = 1"):
         runs = runs_from_config(c, feasibility=False)
     names = [r.name for r in runs]
     replaced = runs[len(CI["cases"])]
@@ -192,7 +192,7 @@ def test_a_cluster_entry_replaces_an_earlier_entrys_settings_for_its_case():
 def test_the_config_warns_where_no_move_mixes_a_frictional_case():
     c = copy.deepcopy(PAPER)
     c["extra_cases"] = yaml.safe_load((ROOT / "config" / "friction.yaml").read_text())["extra_cases"]
-    with pytest.warns(MixingCaution, match="billiard flow runs only up to N = 12") as caught:
+    with pytest.warns(MixingCaution, match="costs no more than at N = 12, mu = 1") as caught:
         runs_from_config(c, feasibility=False)
     flagged = [str(w.message) for w in caught if "billiard flow runs only" in str(w.message)]
     # N = 20, mu = 1 at p2 = 0 alone: mu = 1 flows at N = 10, mu = 1000 slides nowhere, mu < tan 30 has no tail

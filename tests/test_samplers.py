@@ -555,7 +555,7 @@ def test_hitandrun_mixes_the_apex_at_p2_zero(wall):
 
 @pytest.mark.parametrize("N,p2,wall,mu", [(10, 0.0, "piston", 0.0), (16, 0.0, "rigid", 0.0), (10, 1.0, "rigid", 0.0),
                                          (4, 0.0, "rigid", 1.0), (6, 0.0, "rigid", 1.0), (10, 0.0, "rigid", 1.0),
-                                         (8, 0.0, "rigid", 3.0),
+                                         (8, 0.0, "rigid", 1.5), (8, 0.0, "rigid", 2.0), (8, 0.0, "rigid", 3.0),
                                          (8, 0.0, "rigid", 1000.0)])
 def test_the_flow_work_estimate_follows_the_measured_reflections(N, p2, wall, mu):
     """`max_work` caps chains by the engine's work estimate, so the flow's expected reflections

@@ -41,7 +41,7 @@ $defs:
       max_sweeps: {type: integer, minimum: 32, default: 200000, description: "cap on the planned sweeps per chain, extensions included"}
       max_work: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "cap on the planned grain or contact updates per chain (sweeps x the engine's work per sweep): cheap chains may run longer than costly ones"}
       target_ess: {type: [number, "null"], exclusiveMinimum: 0, default: null, description: "bulk ESS wanted on every grain; planned with the error target (docs/statistics.md)"}
-      sideways_flow_layers: {type: integer, minimum: 1, default: 12, description: "at p2 = 0 with sliding friction above tan 30 degrees (1/sqrt(3) <= mu < 3), the billiard flow runs up to this N, and the chords alone past it, which do not mix such a case (NOT CONVERGED); the flow's reflections, and so its sweep's cost, grow faster than e^(N/2) (docs/statistics.md, the slow modes; record sideways_reflections in docs/performance.md)"}
+      sideways_flow_layers: {type: integer, minimum: 1, default: 12, description: "at p2 = 0 with sliding friction above tan 30 degrees (1/sqrt(3) <= mu < 3), the billiard flow runs up to this N at mu <= 1 and, where the contacts reflect less (mu = 1.5 to 3), as far as a sweep costs no more; the chords alone past it, which do not mix such a case (NOT CONVERGED); the flow's reflections, and so its sweep's cost, grow faster than e^(N/2) (docs/statistics.md, the slow modes; record sideways_reflections in docs/performance.md)"}
   depth:
     type: number
     exclusiveMinimum: 0

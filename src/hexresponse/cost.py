@@ -80,14 +80,17 @@ LP_HULL_SETUP_SECONDS = (0.0, 1.2e-2, 3.3)
 FRICTION_FLOW_FACTOR = 4.0
 # At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
 # flow reflects off those small forces ever more often where they slide: e^(a + b N + c N^2) per
-# force per unit flow time (`sliding_reflection_rate`), fitted to 13.8 at N = 4 to 202 727 at
-# N = 20, within 6% at every even N between (mu = 1, record sideways_reflections). The exponent's
-# slope grows from 0.47 a layer at N = 4 to 0.73 at N = 20, so a plain e^(b N) fitted on small N
-# falls short at large N.
-SLIDING_REFLECTIONS = (0.83, 0.411, 0.0079)
+# force per unit flow time (`sliding_reflection_rate`), fitted per mu on N = 4 to 16 (and 18, 20
+# at mu = 1) within 10% at every even N (record sideways_reflections): from 13.8 at N = 4 to
+# 202 727 at N = 20 at mu = 1, whose exponent's slope grows from 0.47 a layer to 0.73, so a plain
+# e^(b N) fitted on small N falls short at large N; from 8.7 to 99 (N = 16) at mu = 1.5, and 3.3
+# to 6.5 at mu = 2. The rate falls with mu at every N, so a mu between two measured ones takes
+# the law of the smaller, and one below 1 (down to tan 30 degrees, not measured) that of mu = 1.
+SLIDING_REFLECTIONS = ((1.0, (0.83, 0.411, 0.0079)), (1.5, (1.43, 0.200, 0.0)), (2.0, (1.04, 0.055, 0.0)))
 LARGEST_EXPONENT = math.log(sys.float_info.max)
-# The flow runs up to SIDEWAYS_FLOW_LAYERS layers: the largest N whose flowing chains can reach
-# the quick preset's targets within its work cap. Four chains of 1024 sweeps give a bulk ESS of
+# At mu = 1 the flow runs up to SIDEWAYS_FLOW_LAYERS layers, and at any sliding mu where its
+# budgeted sweep costs no more than that (`frictional_flows`): the largest N whose flowing chains
+# can reach the quick preset's targets within its work cap. Four chains of 1024 sweeps give a bulk ESS of
 # 278, 254 and 201 at N = 10, 12 and 14 (records flow_frame_N*_mu1), so ESS 400 takes about 1600
 # sweeps a chain; a sweep is 5.8e6 of the engine's work at N = 12 and 2.7e7 at N = 14, and the
 # cap of 9.6e9 allows 1657 and 357.
@@ -124,24 +127,27 @@ def slides(mu: float) -> bool:
     return mu < NO_SLIDING_MU
 
 
-def sliding_reflection_rate(N: int) -> float:
+def sliding_reflection_rate(N: int, mu: float = 1.0) -> float:
     """Reflections per force per unit flow time of the billiard flow at p2 = 0 where the contacts
-    of the sideways tail slide (`slides`, above tan 30 degrees), for N layers at P = 2N + 1: they
-    sit at their cone's edge, ever smaller down the tail (SLIDING_REFLECTIONS, measured at mu = 1;
-    between mu = 1.5 and 2 the rate grows more slowly, and this is its budget there).
-    `samplers.billiard.reflection_rate` takes it for the engine's work. Past N ~ 270 it exceeds
-    what a float holds, and is inf (so is any budget from it)."""
-    a, b, c = SLIDING_REFLECTIONS
+    of the sideways tail slide (`slides`, above tan 30 degrees), for N layers at P = 2N + 1 and
+    friction mu: they sit at their cone's edge, ever smaller down the tail (SLIDING_REFLECTIONS,
+    the law of the largest measured mu up to `mu`). `samplers.billiard.reflection_rate` takes it
+    for the engine's work. At mu = 1 past N ~ 270 it exceeds what a float holds, and is inf (so
+    is any budget from it)."""
+    a, b, c = SLIDING_REFLECTIONS[0][1]
+    for measured_mu, law in SLIDING_REFLECTIONS[1:]:
+        if measured_mu <= mu:
+            a, b, c = law
     exponent = a + b * N + c * N * N
     return math.exp(exponent) if exponent < LARGEST_EXPONENT else math.inf
 
 
-def sliding_flow_sweep_seconds(N: int) -> float:
-    """The budgeted CPU seconds of one sweep's sliding flow at P = 2N + 1 (`sliding_reflection_rate`):
-    its reflections over FORCES_PER_GRAIN forces a grain for SIDEWAYS_FLOW_TIME, each
-    SECONDS_PER_SLIDING_REFLECTION."""
+def sliding_flow_sweep_seconds(N: int, mu: float = 1.0) -> float:
+    """The budgeted CPU seconds of one sweep's sliding flow at P = 2N + 1 and friction mu
+    (`sliding_reflection_rate`): its reflections over FORCES_PER_GRAIN forces a grain for
+    SIDEWAYS_FLOW_TIME, each SECONDS_PER_SLIDING_REFLECTION."""
     forces = FORCES_PER_GRAIN * n_grains(N, 2 * N + 1)
-    return SECONDS_PER_SLIDING_REFLECTION * sliding_reflection_rate(N) * forces * SIDEWAYS_FLOW_TIME
+    return SECONDS_PER_SLIDING_REFLECTION * sliding_reflection_rate(N, mu) * forces * SIDEWAYS_FLOW_TIME
 
 
 def layer_limited(case: Case) -> bool:
@@ -160,11 +166,17 @@ def layer_setting(case: Case, layers: int) -> dict:
 def frictional_flows(p2: float, mu: float, N: int, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
     """Whether frictional hit-and-run flows: under pressure; and at p2 = 0 where the light cone
     breaks (mu >= tan 30 degrees: the top row carries load sideways, a mode no chord mixes), at
-    every N without sliding (`slides`) and up to `layers` with it (the config's
-    sampling.sideways_flow_layers, by default SIDEWAYS_FLOW_LAYERS, past which the reflections off
-    the sliding contacts cost more than the quick preset's work cap allows;
-    `samplers.directions.frictional_flow` takes its flow from this; docs/performance.md, friction)."""
-    return p2 > 0 or (not light_cone_holds(mu) and (not slides(mu) or N <= layers))
+    every N without sliding (`slides`), and with it where its budgeted sweep costs no more than
+    at N = `layers`, mu = 1 (the config's sampling.sideways_flow_layers, by default
+    SIDEWAYS_FLOW_LAYERS, past which the reflections off the sliding contacts cost more than the
+    quick preset's work cap allows): up to N = `layers` for mu <= 1, further where the contacts
+    reflect less (`sliding_flow_sweep_seconds`). `samplers.directions.frictional_flow` takes its
+    flow from this; docs/performance.md, friction."""
+    if p2 > 0:
+        return True
+    if light_cone_holds(mu):
+        return False
+    return not slides(mu) or sliding_flow_sweep_seconds(N, mu) <= sliding_flow_sweep_seconds(layers)
 
 
 def unmixed_caution(case: Case, layers: int = SIDEWAYS_FLOW_LAYERS) -> str | None:
@@ -177,10 +189,12 @@ def unmixed_caution(case: Case, layers: int = SIDEWAYS_FLOW_LAYERS) -> str | Non
     if not carries_load_sideways(case.mu, case.p2) or frictional_flows(case.p2, case.mu, case.N, layers):
         return None
     return (f"at p2 = 0 with sliding friction above tan 30 degrees (mu < {NO_SLIDING_MU:g}) the billiard flow runs "
-            f"only up to N = {layers} (sideways_flow_layers; its reflections off the sliding contacts grow faster "
-            f"than e^(N/2): a flowing sweep is budgeted at {sliding_flow_sweep_seconds(case.N):.3g} CPU s at "
-            f"N = {case.N}), and the chords alone do not mix the load the top row carries sideways: expect its "
-            "chains to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow modes)")
+            f"only where a sweep costs no more than at N = {layers}, mu = 1 (sideways_flow_layers; its reflections "
+            f"off the sliding contacts grow faster than e^(N/2): a flowing sweep is budgeted at "
+            f"{sliding_flow_sweep_seconds(case.N, case.mu):.3g} CPU s here, against "
+            f"{sliding_flow_sweep_seconds(layers):.3g}), and the chords alone do not mix the load the top row "
+            "carries sideways: expect its chains to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow "
+            "modes)")
 
 
 def flows(case: Case, sampler: str, layers: int = SIDEWAYS_FLOW_LAYERS) -> bool:
@@ -279,7 +293,7 @@ def estimate(case: Case, sampler: str, chains: int, batches: int, longest_chain:
     sweep_seconds = friction[1] * _power_law(SWEEP_SECONDS[sampler], N) * (P / (2 * N + 1))
     if flowing:
         if carries_load_sideways(case.mu, case.p2):   # flowing there means above tan 30 degrees
-            flow_seconds = (sliding_flow_sweep_seconds(N) if slides(case.mu)
+            flow_seconds = (sliding_flow_sweep_seconds(N, case.mu) if slides(case.mu)
                             else NO_SLIDING_FLOW_FACTOR * _power_law(GRAM_FLOW_SWEEP_SECONDS, N))
         else:
             if gram_mb(case) <= GRAM_LIMIT_MB:

@@ -134,7 +134,7 @@ def reflection_rate(p2: float, N: int, mu: float = 0.0) -> float:
         return REFLECTIONS_PER_CONTACT
     if not mu:
         return REFLECTIONS_PER_CONTACT_PER_LAYER * N
-    return sliding_reflection_rate(N) if slides(mu) else NO_SLIDING_REFLECTIONS
+    return sliding_reflection_rate(N, mu) if slides(mu) else NO_SLIDING_REFLECTIONS
 
 
 def flow_work(fr: Frame, flow_time: float, rate: float = REFLECTIONS_PER_CONTACT, gram: Gram | None = None) -> int:
