@@ -205,7 +205,7 @@ def test_frictional_chains_flow_under_pressure_and_above_tan_30_degrees():
     # past SIDEWAYS_FLOW_LAYERS the flow's reflections cost more than the quick preset's cap allows
     assert frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS) and not frictional_flows(0.0, 1.0, SIDEWAYS_FLOW_LAYERS + 1)
     # where the contacts reflect less (mu = 1.5, 2) it runs further, at no more cost a sweep
-    assert frictional_flows(0.0, 1.5, 20) and not frictional_flows(0.0, 1.5, 24) and frictional_flows(0.0, 2.0, 40)
+    assert frictional_flows(0.0, 1.5, 20) and not frictional_flows(0.0, 1.5, 26) and frictional_flows(0.0, 2.0, 40)
     # without sliding (from mu = 3) they stay flat in N, and it runs at every N
     assert frictional_flows(0.0, 3.0, 80) and frictional_flows(0.0, 1000.0, 80)
     assert frictional_flows(1.0, 1.0, 80)

@@ -81,12 +81,13 @@ FRICTION_FLOW_FACTOR = 4.0
 # At p2 = 0 above tan 30 degrees the load that row 0 carries sideways decays along it, and the
 # flow reflects off those small forces ever more often where they slide: e^(a + b N + c N^2) per
 # force per unit flow time (`sliding_reflection_rate`), fitted per mu on N = 4 to 16 (and 18, 20
-# at mu = 1) within 10% at every even N (record sideways_reflections): from 13.8 at N = 4 to
+# at mu = 1) within 20% at every even N (record sideways_reflections): from 13.8 at N = 4 to
 # 202 727 at N = 20 at mu = 1, whose exponent's slope grows from 0.47 a layer to 0.73, so a plain
-# e^(b N) fitted on small N falls short at large N; from 8.7 to 99 (N = 16) at mu = 1.5, and 3.3
-# to 6.5 at mu = 2. The rate falls with mu at every N, so a mu between two measured ones takes
-# the law of the smaller, and one below 1 (down to tan 30 degrees, not measured) that of mu = 1.
-SLIDING_REFLECTIONS = ((1.0, (0.83, 0.411, 0.0079)), (1.5, (1.43, 0.200, 0.0)), (2.0, (1.04, 0.055, 0.0)))
+# e^(b N) fitted on small N falls short at large N; from 8.7 to 55 (N = 16) at mu = 1.5, and 3.3
+# to 5.2 at mu = 2, where e^(b N) bends less than the data and so overestimates past N = 16. The
+# rate falls with mu at every N, so a mu between two measured ones takes the law of the smaller,
+# and one below 1 (down to tan 30 degrees, not measured) that of mu = 1.
+SLIDING_REFLECTIONS = ((1.0, (0.83, 0.411, 0.0079)), (1.5, (1.78, 0.148, 0.0)), (2.0, (1.17, 0.033, 0.0)))
 LARGEST_EXPONENT = math.log(sys.float_info.max)
 # At mu = 1 the flow runs up to SIDEWAYS_FLOW_LAYERS layers, and at any sliding mu where its
 # budgeted sweep costs no more than that (`frictional_flows`): the largest N whose flowing chains
@@ -109,8 +110,8 @@ SIDEWAYS_FLOW_TIME = 0.1
 # under pressure, over the chords' budget: 2.4 and 5.0 ms a sweep at N = 10 and 20, where the
 # patches' flow and the chords take 0.70 and 3.4 ms at mu = 1000 (records flow_frame_N10_mu1000
 # and flow_frame_N20_mu1000). At mu = 1.5 and 2 the rate still grows with N, far more slowly
-# (from 8.7 to 99 and from 3.3 to 6.5 between N = 4 and 16, against 14 to 12 751 at mu = 1), and
-# the sliding law holds there as a budget (record sideways_reflections).
+# (from 8.7 to 55 and from 3.3 to 5.2 between N = 4 and 16, against 14 to 12 751 at mu = 1):
+# SLIDING_REFLECTIONS holds their laws (record sideways_reflections).
 NO_SLIDING_MU = 3.0
 NO_SLIDING_FLOW_FACTOR = 1.0
 # CPU seconds per unit of an engine's work (`work_per_sweep`: the grain or contact updates it
@@ -192,7 +193,7 @@ def unmixed_caution(case: Case, layers: int = SIDEWAYS_FLOW_LAYERS) -> str | Non
             f"only where a sweep costs no more than at N = {layers}, mu = 1 (sideways_flow_layers; its reflections "
             f"off the sliding contacts grow faster than e^(N/2): a flowing sweep is budgeted at "
             f"{sliding_flow_sweep_seconds(case.N, case.mu):.3g} CPU s here, against "
-            f"{sliding_flow_sweep_seconds(layers):.3g}), and the chords alone do not mix the load the top row "
+            f"{sliding_flow_sweep_seconds(layers):.3g} there), and the chords alone do not mix the load the top row "
             "carries sideways: expect its chains to stop at their cap, NOT CONVERGED (docs/statistics.md, the slow "
             "modes)")
 
