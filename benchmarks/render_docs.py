@@ -18,7 +18,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 RECORDS = ROOT / "benchmarks" / "records"
 DOCS = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
-BLOCK = re.compile(r"(<!-- record: (?P<name>[\w-]+) -->\n)(?P<body>.*?)(<!-- /record -->)", re.S)
+BLOCK = re.compile(r"(<!-- record: (?P<name>[\w.-]+) -->\n)(?P<body>.*?)(<!-- /record -->)", re.S)
 
 
 def _cell(value) -> str:

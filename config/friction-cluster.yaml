@@ -20,22 +20,23 @@
 #   mixes it (the config warns): it runs at the quick cap and is marked NOT CONVERGED. Its hull's
 #   smallest interior force falls about 0.4 a layer (1e-8 of the loads at N = 20).
 # - N = 20, mu = 1 at p2 = 0 is listed again: this entry replaces friction.yaml's, whose chords stop
-#   NOT CONVERGED, and runs the flow (sideways_flow_layers: 20). A flowing sweep took 37 s there
-#   (budgeted at 51 s), 3.3e9 of the engine's work (record sideways_reflections). From N = 10 to 14
-#   the flow mixes in as many sweeps, four chains of 1024 giving a bulk ESS of 250-280 on every
-#   grain (records flow_frame_N*_mu1), so 400 needs some 1600 a chain: a 128-sweep pilot, a
-#   256-sweep floor, and up to 2048 sweeps a chain (max_work: the engine's work of that many).
-#   By the budget that is up to 31 CPU hours a chain and 124 for the case (by the measured sweep,
-#   22 and 90). Each chain is one job that asks for twice its budget, some 62 hours: on a
-#   partition with a shorter limit, lower max_sweeps (and say so: the case may then miss).
+#   NOT CONVERGED, and runs the flow (sideways_flow_layers: 20). A flowing sweep took 36 s there
+#   (budgeted at 51 s), 3.3e9 of the engine's work (record sideways_reflections). In sweeps the
+#   flow mixes about as fast from N = 10 to 16: four chains of 1024 give a bulk ESS of 278, 254,
+#   201 and 211 on every grain (records flow_frame_N*_mu1). So eight chains (chains are jobs) of
+#   about 1000 sweeps should give 400: a 128-sweep pilot, a 256-sweep floor, and up to 1536
+#   sweeps a chain (max_work: the engine's work of that many). By the budget that is up to 24 CPU
+#   hours a chain and 190 for the case, by the measured sweep 16 and 135; about 90 if the chains
+#   stop near 1000. Each chain is one job that asks for twice its budget, some 48 hours: on a
+#   partition with a shorter limit, lower max_sweeps (the case may then miss, and says so).
 # - At p2 = 0, mu = 1000, if G spreads twice as wide as at N = 20 (it did from N = 10 to 20), 0.01
 #   needs some 400 000 sweeps a chain. The flow over the patches does about 4.5 times the work
 #   of N = 20 a sweep (it did 4.5 times N = 10's at N = 20), 1.8e6 updates, some 15 ms: the cap
 #   allows about 450 000 (some 2 CPU hours each), an extrapolation, so the case may miss its
 #   error target, which its dataset and the findings say.
 cluster_cases:
-  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1, sideways_flow_layers: 20, burn_in: 128, sweeps: 256, batches: 256,
-     max_sweeps: 2048, max_work: 6.7e+12}
+  - {N: 20, p1: 2, p2: 0, F: 1, mu: 1, sideways_flow_layers: 20, chains: 8, burn_in: 128, sweeps: 256,
+     batches: 256, max_sweeps: 1536, max_work: 5.0e+12}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.1, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.3, max_work: 2.1e+11}
   - {N: 40, p1: 2, p2: 0, F: 1, mu: 0.5, max_work: 2.1e+11}

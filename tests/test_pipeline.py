@@ -154,7 +154,8 @@ def test_the_friction_cluster_config_adds_n40_to_the_friction_grid_and_to_fig10(
     # N = 20, mu = 1 at p2 = 0 keeps its place in the grid, with the flow and a cluster's cap
     from hexresponse.cost import flows
     sliding = [r for r in runs if (r.case.N, r.case.p2, r.case.mu) == (20, 0.0, 1.0)]
-    assert len(sliding) == 1 and sliding[0].sideways_flow_layers == 20 and sliding[0].max_work == 6.7e12
+    assert len(sliding) == 1 and sliding[0].sideways_flow_layers == 20 and sliding[0].max_work == 5.0e12
+    assert sliding[0].chains == 8
     assert flows(sliding[0].case, sliding[0].sampler, sliding[0].sideways_flow_layers)
     assert [r.name for r in runs][:len(before)] == order
     fig10 = figure_groups(runs, config["figures"])["fig10"]

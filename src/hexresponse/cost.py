@@ -91,13 +91,13 @@ SLIDING_REFLECTIONS = ((1.0, (0.83, 0.411, 0.0079)), (1.5, (1.78, 0.148, 0.0)), 
 LARGEST_EXPONENT = math.log(sys.float_info.max)
 # At mu = 1 the flow runs up to SIDEWAYS_FLOW_LAYERS layers, and at any sliding mu where its
 # budgeted sweep costs no more than that (`frictional_flows`): the largest N whose flowing chains
-# can reach the quick preset's targets within its work cap. Four chains of 1024 sweeps give a bulk ESS of
-# 278, 254 and 201 at N = 10, 12 and 14 (records flow_frame_N*_mu1), so ESS 400 takes about 1600
-# sweeps a chain; a sweep is 5.8e6 of the engine's work at N = 12 and 2.7e7 at N = 14, and the
-# cap of 9.6e9 allows 1657 and 357.
+# can reach the quick preset's targets within its work cap. Four chains of 1024 sweeps give a bulk
+# ESS of 278, 254, 201 and 211 at N = 10, 12, 14 and 16 (records flow_frame_N*_mu1), so ESS 400
+# takes about 1600-2000 sweeps a chain; a sweep is 5.8e6 of the engine's work at N = 12 and 2.7e7
+# at N = 14, and the cap of 9.6e9 allows 1657 and 357.
 SIDEWAYS_FLOW_LAYERS = 12
 # A sliding flow's sweep is its reflections, each a Gram column and a block-minimum search over the
-# patches' sparse frame: 0.32-0.37 us per reflection from N = 14 to 20, chords included (record
+# patches' sparse frame: 0.29-0.37 us per reflection from N = 12 to 20, chords included (record
 # sideways_reflections); budgeted at SECONDS_PER_SLIDING_REFLECTION over FORCES_PER_GRAIN forces a
 # grain (5.0 at N = 4 to 5.8 at N = 20: two cone edges of about three contacts a grain), with
 # SIDEWAYS_FLOW_TIME the flow's time per sweep (`directions.WALL_FLOW`; a test ties the two).
