@@ -296,7 +296,7 @@ def test_a_sliding_flow_past_what_a_float_holds_is_costed_inf_and_refused():
     and a CPU limit refuses such a case in one line."""
     from hexresponse.cost import TooLargeCase, check_budget, estimate, unmixed_caution
     case = Case.build(400, 2.0, 0.0, 1.0, mu=1.0)
-    assert "budgeted at inf CPU s at N = 400" in unmixed_caution(case)
+    assert "budgeted at inf CPU s here" in unmixed_caution(case)
     cost = estimate(case, "hitandrun", 4, 256, 100, sideways_flow_layers=400)
     assert math.isinf(cost.sweep_seconds) and math.isinf(cost.cpu_hours)
     with pytest.raises(TooLargeCase) as err:
